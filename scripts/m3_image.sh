@@ -11,7 +11,7 @@ mkdir -p "$out/obj"
 CXX=arm-none-eabi-g++
 CPUFLAGS=(-mcpu=cortex-m3 -mthumb)
 CXXFLAGS=("${CPUFLAGS[@]}" -std=gnu++11 -fno-exceptions -fno-rtti -fno-threadsafe-statics
-          -Os -ffunction-sections -fdata-sections -Wall -Wextra -Werror)
+          -O2 -ffunction-sections -fdata-sections -Wall -Wextra -Werror)
 includes=()
 for d in "$top"/firmware/lib/*/; do includes+=(-I "${d%/}"); done
 

@@ -78,7 +78,7 @@ def image_flags(root=ROOT):
     cxx = []
     for w in _bash_array(script, "CXXFLAGS"):
         cxx += cpu if w == "${CPUFLAGS[@]}" else [w]
-    if "-mcpu=cortex-m3" not in cxx or "-Os" not in cxx:
+    if "-mcpu=cortex-m3" not in cxx or not ({"-Os", "-O2"} & set(cxx)):
         raise M3Error("unexpected flags in %s: %s" % (script, " ".join(cxx)))
     return cpu, cxx
 
@@ -223,6 +223,60 @@ def instr_cost(mn, ops, after_mem):
     if b.startswith("it") and len(b) <= 5 and set(b[2:]) <= {"t", "e"}:
         return (0, 1)   # folded into the instruction before, or one cycle
     return (1, 1)
+
+
+REGS = {"r%d" % i: i for i in range(16)}
+REGS.update({"sb": 9, "sl": 10, "fp": 11, "ip": 12, "sp": 13, "lr": 14, "pc": 15})
+COND_CODE = {"eq": 0, "ne": 1, "cs": 2, "hs": 2, "cc": 3, "lo": 3, "mi": 4, "pl": 5, "vs": 6, "vc": 7, "hi": 8,
+             "ls": 9, "ge": 10, "lt": 11, "gt": 12, "le": 13, "al": 14}
+LD_NONE, LD_ABS, LD_REG = 0, 1, 2
+NO_REG = 15     # as an index register: none (pc is never one)
+_MEM_OPS = re.compile(r"\[(\w+)(?:,\s*#(-?\d+))?(?:,\s*(\w+)(?:,\s*lsl\s*#(\d+))?)?\](!?)(?:,\s*#(-?\d+))?")
+
+
+def load_address(addr, mn, ops):
+    """How a load's data address is formed, for counting reads from flash
+    without a unicorn memory hook (unicorn 2.1's memory hooks corrupt the
+    Thumb IT state, unicorn issue #2309): None if the instruction reads no
+    memory or only the stack; else (kind, base, index, shift, imm, post,
+    words, decrement, cond). kind LD_ABS: the address is imm (a literal pool
+    or table at a fixed place); LD_REG: base register + imm (not if post)
+    + (index << shift)."""
+    b = _base(mn)
+    m = mn.lower().split(".")[0]
+    cond = COND_CODE[m[-2:]] if m != b and m[-2:] in COND_CODE else 14
+    if b in LOADS or b in ("ldrd", "tbb", "tbh"):
+        mm = _MEM_OPS.search(ops)
+        if not mm:
+            return None
+        base = REGS.get(mm.group(1))
+        imm = int(mm.group(2) or 0)
+        index = REGS.get(mm.group(3), NO_REG) if mm.group(3) else NO_REG
+        shift = int(mm.group(4) or 0)
+        post = mm.group(6) is not None
+        words = 2 if b == "ldrd" else 1
+        if base is None or base == 13:
+            return None
+        if base == 15 and index == NO_REG:
+            # literal: Align(PC, 4) + imm, with PC the instruction's address + 4
+            return (LD_ABS, 0, NO_REG, 0, ((addr + 4) & ~3) + imm, False, words, False, cond)
+        if post:
+            imm = int(mm.group(6))
+        return (LD_REG, base, index, shift, imm, post, words, False, cond)
+    if b in ("ldm", "ldmia", "ldmfd", "ldmdb"):
+        mm = re.match(r"\s*(\w+)!?\s*,", ops)
+        base = REGS.get(mm.group(1)) if mm else None
+        if base is None or base == 13:
+            return None
+        return (LD_REG, base, NO_REG, 0, 0, False, _reglist_count(ops), b == "ldmdb", cond)
+    return None
+
+
+def pack_load(d):
+    """load_address()'s tuple as the (descriptor word, imm) pair m3hook.c reads."""
+    kind, base, index, shift, imm, post, words, dec, cond = d
+    return (kind | base << 2 | index << 6 | shift << 10 | cond << 12 | int(post) << 16 | words << 17
+            | int(dec) << 22), imm
 
 
 def is_mem(mn):
@@ -375,7 +429,7 @@ FIELDS = ("instr", "lo", "hi", "sim", "taken", "code_miss", "flash_reads", "data
 class Bench(object):
     """The benchmark image under unicorn, driven through its console."""
 
-    def __init__(self, elf, servo_firmware=52, cfg=None, log=None, hook_so=None):
+    def __init__(self, elf, servo_firmware=52, cfg=None, log=None, hook_so=None, count=True):
         import unicorn as uc
         from unicorn import arm_const
         self.uc_mod, self.arm = uc, arm_const
@@ -391,10 +445,11 @@ class Bench(object):
         self.out_text = ""        # everything the console printed
         self._stop = False
         self._driver = None
-        self._setup(hook_so or build_hook(os.path.dirname(elf)))
+        self._setup(hook_so or build_hook(os.path.dirname(elf)), count)
 
     # mapping, loading, hooks
-    def _setup(self, hook_so):
+    def _setup(self, hook_so, count):
+        """count=False: only the marker, no counting hooks (to check they change nothing the firmware does)."""
         import ctypes
         uc, arm = self.uc_mod, self.arm
         mu = uc.Uc(uc.UC_ARCH_ARM, uc.UC_MODE_THUMB | uc.UC_MODE_MCLASS)
@@ -426,6 +481,7 @@ class Bench(object):
         n = FLASH_SIZE // 2
         tabs = [(ctypes.c_uint8 * n)() for _ in range(5)]
         t_len, t_lo_n, t_lo_m, t_hi, t_mem = tabs
+        t_ld, t_ld_imm = (ctypes.c_uint32 * n)(), (ctypes.c_int32 * n)()
         for a, (mn, ops, ln) in self.img.code.items():
             if not FLASH_BASE <= a < FLASH_BASE + FLASH_SIZE:
                 continue
@@ -434,8 +490,11 @@ class Bench(object):
             t_lo_n[i], t_hi[i] = instr_cost(mn, ops, False)
             t_lo_m[i] = instr_cost(mn, ops, True)[0]
             t_mem[i] = 1 if is_mem(mn) else 0
+            ld = load_address(a, mn, ops)
+            if ld:
+                t_ld[i], t_ld_imm[i] = pack_load(ld)
         self._prof = (ctypes.c_uint64 * n)()
-        self._tabs = tabs
+        self._tabs = tabs + [t_ld, t_ld_imm]
         lib = ctypes.CDLL(hook_so)
         self._lib = lib
         lib.m3_acc_ptr.restype = ctypes.c_void_p
@@ -444,9 +503,18 @@ class Bench(object):
                                                + [FLASH_ACCESS]))
         self.acc = _Acc.make().from_address(lib.m3_acc_ptr())
         from unicorn.unicorn_py3 import unicorn as ucpy
+        reg_ids = (ctypes.c_int32 * 17)(*([getattr(arm, "UC_ARM_REG_R%d" % r) for r in range(16)]
+                                          + [arm.UC_ARM_REG_XPSR]))
+        self._reg_ids = reg_ids
+        lib.m3_setup_loads.argtypes = [ctypes.c_void_p] * 4
+        lib.m3_setup_loads(ctypes.cast(ucpy.uclib.uc_reg_read, ctypes.c_void_p), ctypes.addressof(reg_ids),
+                           ctypes.addressof(t_ld), ctypes.addressof(t_ld_imm))
         self._hooks = []
-        for kind, fn, begin, end in ((uc.UC_HOOK_BLOCK, lib.m3_on_block, 1, 0),
-                                     (uc.UC_HOOK_MEM_READ, lib.m3_on_read, FLASH_BASE, FLASH_BASE + FLASH_SIZE - 1)):
+        # no UC_HOOK_MEM_READ: unicorn 2.1's memory hooks break Thumb IT blocks (see load_address)
+        hooks = [(uc.UC_HOOK_BLOCK, lib.m3_on_block, 1, 0)]
+        if count:
+            hooks.append((uc.UC_HOOK_CODE, lib.m3_on_code, FLASH_BASE, FLASH_BASE + FLASH_SIZE - 1))
+        for kind, fn, begin, end in (hooks if count else []):
             h = ctypes.c_size_t()
             err = ucpy.uclib.uc_hook_add(mu._uch, ctypes.byref(h), kind, ctypes.cast(fn, ctypes.c_void_p),
                                          None, ctypes.c_uint64(begin), ctypes.c_uint64(end))
@@ -671,14 +739,16 @@ def summary(calls):
             "stack_max": max(c.stack for c in calls)}
 
 
-def measure_cycles(elf, cycles=2000, servo_firmware=52, log=None, profile=True, profile_index=None, warmup=2200):
+def measure_cycles(elf, cycles=2000, servo_firmware=52, log=None, profile=True, profile_index=None, warmup=2200,
+                   count=True):
     """A smooth run at 1 kHz, goals moving every cycle: `cycles` control
     cycles counted once the approach is over. Returns (bench, script).
     profile_index: profile only that control cycle (the emulation is
     deterministic: a second run can look inside the first one's worst).
     warmup: loop() calls between the approach and the window (the swing's
-    amplitude ramps up over the first 2 s; a shorter warm-up counts part of it)."""
-    b = Bench(elf, servo_firmware=servo_firmware, log=log)
+    amplitude ramps up over the first 2 s; a shorter warm-up counts part of it).
+    count=False: the same run with no counting hooks."""
+    b = Bench(elf, servo_firmware=servo_firmware, log=log, count=count)
     b.profile_kind = "cycle"
     b.profile_index = profile_index
     # long enough that the run is still on after the window

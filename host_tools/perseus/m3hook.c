@@ -103,18 +103,77 @@ void m3_on_block(void* uc, uint64_t address, uint32_t size, void* user) {
     g_prof[(addr - g_acc.flash_base) >> 1] += n;
 }
 
-/* uc_cb_hookmem_t for UC_HOOK_MEM_READ over the flash */
-void m3_on_read(void* uc, int type, uint64_t address, int size, int64_t value, void* user) {
-  (void)uc;
-  (void)type;
-  (void)size;
-  (void)value;
-  (void)user;
-  if (!g_acc.on) return;
+/* Data reads from flash, counted in a UC_HOOK_CODE hook from each load's
+ * registers (m3emu.load_address): unicorn 2.1's memory hooks corrupt the
+ * Thumb IT state (unicorn issue #2309), which made -O2 code run wrongly. */
+typedef int (*m3_reg_read_fn)(void* uc, int regid, void* value);
+static m3_reg_read_fn g_reg_read;
+static int g_reg_id[17];        /* unicorn's ids of r0..r15, then xPSR */
+static const uint32_t* g_ld;    /* per halfword: load descriptor (0: no read to count) */
+static const int32_t* g_ld_imm;
+
+void m3_setup_loads(m3_reg_read_fn reg_read, const int32_t* reg_ids, const uint32_t* ld, const int32_t* ld_imm) {
+  g_reg_read = reg_read;
+  for (int i = 0; i < 17; ++i) g_reg_id[i] = reg_ids[i];
+  g_ld = ld;
+  g_ld_imm = ld_imm;
+}
+
+static uint32_t reg(void* uc, int r) {
+  uint64_t v = 0;
+  g_reg_read(uc, g_reg_id[r], &v);
+  return (uint32_t)v;
+}
+
+/* ARM condition code against the APSR flags */
+static int cond_holds(uint32_t cond, uint32_t psr) {
+  int n = (psr >> 31) & 1, z = (psr >> 30) & 1, c = (psr >> 29) & 1, v = (psr >> 28) & 1;
+  int r;
+  switch (cond >> 1) {
+    case 0: r = z; break;
+    case 1: r = c; break;
+    case 2: r = n; break;
+    case 3: r = v; break;
+    case 4: r = c && !z; break;
+    case 5: r = n == v; break;
+    case 6: r = !z && n == v; break;
+    default: return 1;
+  }
+  return (cond & 1) ? !r : r;
+}
+
+static void count_read(uint32_t a) {
+  if (a < g_acc.flash_base || a >= g_acc.flash_base + g_acc.flash_size) return;
   ++g_acc.flash_reads;
-  uint32_t line = (uint32_t)address >> 4;
+  uint32_t line = a >> 4;
   if (line != g_acc.data_line) {
     ++g_acc.data_miss;
     g_acc.data_line = line;
   }
+}
+
+/* uc_cb_hookcode_t for UC_HOOK_CODE over the flash: the flash reads of a load
+ * whose condition holds (the hook also runs for IT-skipped instructions) */
+void m3_on_code(void* uc, uint64_t address, uint32_t size, void* user) {
+  (void)size;
+  (void)user;
+  if (!g_acc.on) return;
+  uint32_t addr = (uint32_t)address;
+  if (addr < g_acc.flash_base || addr >= g_acc.flash_base + g_acc.flash_size) return;
+  uint32_t i = (addr - g_acc.flash_base) >> 1;
+  uint32_t d = g_ld[i];
+  if (!d) return;
+  uint32_t kind = d & 3, base = (d >> 2) & 0xF, index = (d >> 6) & 0xF, shift = (d >> 10) & 3;
+  uint32_t cond = (d >> 12) & 0xF, post = (d >> 16) & 1, words = (d >> 17) & 0x1F, dec = (d >> 22) & 1;
+  if (cond != 14 && !cond_holds(cond, reg(uc, 16))) return;
+  uint32_t a;
+  if (kind == 1) {
+    a = (uint32_t)g_ld_imm[i];
+  } else {
+    a = base == 15 ? addr + 4 : reg(uc, (int)base);
+    if (!post) a += (uint32_t)g_ld_imm[i];
+    if (index != 15) a += reg(uc, (int)index) << shift;
+    if (dec) a -= 4 * words;
+  }
+  for (uint32_t w = 0; w < words; ++w) count_read(a + 4 * w);
 }

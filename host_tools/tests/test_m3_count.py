@@ -61,6 +61,37 @@ def test_control_cycles_counted_on_a_healthy_chain(elf):
     assert any(name.startswith("dxl::") for _, name in prof[:10])
 
 
+def test_counting_changes_nothing_the_firmware_does(elf):
+    # unicorn 2.1's memory hooks broke Thumb IT blocks (unicorn issue #2309):
+    # with the old flash-read hook the -O2 image skipped two instructions after
+    # a strlen() and faulted in store_path_join(). The counted run must do
+    # exactly what a run with no counting hooks does.
+    counted, _ = m3emu.measure_cycles(elf, cycles=50, servo_firmware=52, profile=False, warmup=100)
+    bare, _ = m3emu.measure_cycles(elf, cycles=50, servo_firmware=52, profile=False, warmup=100, count=False)
+    assert counted.out_text == bare.out_text
+    for name in ("sync_writes", "sync_reads", "fast_sync_reads", "goal_changes", "now_lo"):
+        assert counted.counter(name) == bare.counter(name), name
+    assert [(c.kind, c.goals) for c in counted.calls] == [(c.kind, c.goals) for c in bare.calls]
+    assert sum(c.instr for c in counted.calls) > 0 and sum(c.instr for c in bare.calls) == 0
+    assert sum(c.flash_reads for c in counted.calls if c.kind == "cycle") > 0
+
+
+def test_flash_reads_are_found_from_each_loads_registers():
+    la = m3emu.load_address
+    lit = la(0x80002, "ldr", "r3, [pc, #28]\t@ (80020 <x>)")
+    assert lit[0] == m3emu.LD_ABS and lit[4] == 0x80020           # Align(PC, 4) + 28
+    assert la(0x80000, "ldr", "r3, [sp, #4]") is None             # the stack is RAM
+    assert la(0x80000, "pop", "{r4, pc}") is None
+    assert la(0x80000, "str", "r0, [r1]") is None
+    assert la(0x80000, "ldreq.w", "r3, [r1], #4")[1:] == (1, m3emu.NO_REG, 0, 4, True, 1, False, 0)
+    assert la(0x80000, "ldr", "r3, [r2, r1, lsl #2]")[1:6] == (2, 1, 2, 0, False)
+    assert la(0x80000, "ldrd", "r2, r3, [r0, #8]")[6] == 2
+    assert la(0x80000, "ldmia.w", "r3!, {r0-r3}")[6] == 4
+    assert la(0x80000, "ldmdb", "r0, {r1, r2}")[7] is True
+    assert la(0x80000, "tbh", "[pc, r3, lsl #1]")[1:4] == (15, 3, 1)
+    assert la(0x80000, "ldrbne.w", "r3, [r1, #1]!")[8] == 1         # ne
+
+
 def test_sync_read_fallback_is_counted(elf):
     b, _ = m3emu.measure_cycles(elf, cycles=20, servo_firmware=44, profile=False, warmup=100)
     c = m3emu.cycle_figures(b)

@@ -81,3 +81,15 @@ def test_the_version_script_is_wired_into_every_environment():
     scripts = cp["env"]["extra_scripts"].split()
     assert "pre:scripts/pio_fw_version.py" in scripts
     assert os.path.isfile(os.path.join(ROOT, "scripts", "pio_fw_version.py"))
+
+
+def test_due_build_and_the_m3_images_share_one_optimisation_level():
+    # the CPU figures of docs/performance.md are counted on the m3 images:
+    # they only hold if the Due is built with the same -O level
+    cp = ini()
+    due = cp["env:due"]
+    assert "-Os" in due["build_unflags"].split()
+    assert "-O2" in due["build_flags"].split()
+    script = open(os.path.join(ROOT, "scripts", "m3_image.sh")).read()
+    flags = re.search(r"^CXXFLAGS=\((.*?)\)\s*$", script, re.M | re.S).group(1).split()
+    assert "-O2" in flags and "-Os" not in flags
