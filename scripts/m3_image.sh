@@ -54,9 +54,10 @@ awk -v f="$flash" -v r="$ram" 'BEGIN { printf "m3-image: Cortex-M3 build of the 
 # and core take their share on top of this image; measured on the same tree
 # (d9f84eb) with the real Due build (by hand, not in CI: SAM core + WiFi + SD,
 # arm-none-eabi-gcc 12, newlib-nano): 63132 B static RAM there, 56308 B here,
-# so the share is 6824 B (docs/building.md). Budget: 49152 - 6824 = 42328 B.
+# so the share was 6824 B; at -O2 (17183cc) 48176 B there, 41348 B here:
+# 6828 B (docs/building.md). Budget: 49152 - 6828 = 42324 B.
 DUE_STATIC_RAM_MAX=49152
-DUE_BOARD_AND_CORE_RAM=6824
+DUE_BOARD_AND_CORE_RAM=6828
 budget=$((DUE_STATIC_RAM_MAX - DUE_BOARD_AND_CORE_RAM))
 if (( ram > budget )); then
   echo "m3-image: FAIL: static RAM $ram B is above the budget of $budget B" \
