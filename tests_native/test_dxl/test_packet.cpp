@@ -30,6 +30,31 @@ TEST(DxlCrc, MatchesBitwiseReferenceOnRandomData) {
   }
 }
 
+// Every byte value at every place of a four-byte group (the block loop takes four at a time).
+TEST(DxlCrc, EveryByteValueAtEveryPlaceOfAGroupIsTheBitwiseCrc) {
+  for (int pos = 0; pos < 4; ++pos)
+    for (int v = 0; v < 256; ++v) {
+      Bytes d(4, 0);
+      d[pos] = (uint8_t)v;
+      EXPECT_EQ(ref_crc(d, 4), dxl::crc16(0, d.data(), 4)) << "byte " << pos << " = " << v;
+    }
+}
+
+// Any start (the word-wise loop must not care how the block is aligned),
+// any length and any register to continue from.
+TEST(DxlCrc, ContinuesFromAnyRegisterAtAnyAlignment) {
+  std::mt19937 rng(99);
+  Bytes d(64);
+  for (auto& b : d) b = (uint8_t)rng();
+  for (size_t off = 0; off < 8; ++off)
+    for (size_t len = 0; len + off <= d.size(); len += 3) {
+      uint16_t start = (uint16_t)rng();
+      uint16_t want = start;
+      for (size_t i = 0; i < len; ++i) want = dxl::crc16_byte(want, d[off + i]);
+      EXPECT_EQ(want, dxl::crc16(start, d.data() + off, len)) << "offset " << off << " length " << len;
+    }
+}
+
 TEST(DxlCrc, IncrementalEqualsWhole) {
   Bytes d = hex("FF FF FD 00 FE 11 00 83 74 00 04 00 01 96 00 00 00 02 AA 00 00 00");
   for (size_t cut = 0; cut <= d.size(); ++cut) {
