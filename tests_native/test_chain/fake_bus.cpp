@@ -515,6 +515,8 @@ void FakeBus::fast_sync_read(uint32_t t, uint32_t baud, const Bytes& params, uin
     }
     feed_watchdog(*s, t);
     s->put32(A_PRESENT, s->present_position());
+    s->table[A_CURRENT] = static_cast<uint8_t>(s->current & 0xFF);
+    s->table[A_CURRENT + 1] = static_cast<uint8_t>((s->current >> 8) & 0xFF);
     uint32_t start = cursor + (line.empty() ? 2u * s->table[A_RDT] : 0u);
     Bytes sec;
     if (line.empty()) {

@@ -45,6 +45,21 @@ TEST_P(Exchange, GoalsInBusCountsPresentInFileCounts) {
   }
 }
 
+// Present Current is signed and sits at the start of the block, Present
+// Position six bytes on: both come back as the actuators report them.
+TEST_P(Exchange, PresentCurrentAndPositionComeOutOfTheBlock) {
+  const int16_t amps[4] = {-300, 150, -1, 1193};
+  for (int ch = 0; ch < 4; ++ch) rig.bus.servo(ch + 1).current = amps[ch];
+  rig.goals(1500, 2500, 2048, 700);
+  ASSERT_TRUE(rig.next_fresh());
+  ASSERT_TRUE(rig.next_fresh());
+  const int32_t want[4] = {1500, 2500, 2048, 700};
+  for (int ch = 0; ch < 4; ++ch) {
+    EXPECT_EQ(amps[ch], rig.fb.current[ch]) << "channel " << ch;
+    EXPECT_EQ(want[ch], rig.fb.present[ch]) << "channel " << ch;
+  }
+}
+
 TEST_P(Exchange, OneSyncWriteAndOneReadPerCycle) {
   rig.goals(2000, 2000, 2000, 500);
   rig.cycle();  // the cycle that ended the job did not send; this one does

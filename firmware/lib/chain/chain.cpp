@@ -170,6 +170,15 @@ const Step kScan[] = {
 // bytes per reply than the position alone: +24 bytes, +240 us a cycle at 1 Mbps).
 const uint16_t kFeedbackFirst = 126;
 const uint16_t kFeedbackLen = 10;
+// Where Present Current (126) and Present Position (132) sit in the block
+// (Chain.FeedbackOffsetsAreTheControlTables checks them against dxl_table).
+const uint8_t kCurrentAt = 0;
+const uint8_t kPositionAt = 6;
+
+uint32_t le32(const uint8_t* p) {
+  return static_cast<uint32_t>(p[0]) | static_cast<uint32_t>(p[1]) << 8 | static_cast<uint32_t>(p[2]) << 16 |
+         static_cast<uint32_t>(p[3]) << 24;
+}
 
 const uint32_t kScanBauds[] = {9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000, 4500000};
 const uint8_t kScanBaudCount = sizeof kScanBauds / sizeof kScanBauds[0];
@@ -268,6 +277,7 @@ Chain::Chain(dxl::Master& master, dxl::Port& port)
   memset(error_, 0, sizeof error_);
   memset(read_ok_, 0, sizeof read_ok_);
   memset(firmware_, 0, sizeof firmware_);
+  slow_ = find_slow_channel();
   memset(&result_, 0, sizeof result_);
 }
 
@@ -276,6 +286,7 @@ void Chain::configure(const ChainConfig& c) {
   master_.set_return_delay_us(c.return_delay_us);
   memset(seen_, 0, sizeof seen_);
   memset(firmware_, 0, sizeof firmware_);  // known again after the next bring-up ping
+  slow_ = find_slow_channel();
   online_ = false;
 }
 
@@ -331,9 +342,12 @@ uint32_t Chain::max_rate_hz(uint32_t baud, uint16_t return_delay_us, bool fast) 
   return hz > PERSEUS_MAX_CONTROL_HZ ? PERSEUS_MAX_CONTROL_HZ : static_cast<uint32_t>(hz);
 }
 
-bool Chain::fast_read() const { return slow_channel() == PERSEUS_CHANNELS; }
+bool Chain::fast_read() const { return slow_ == PERSEUS_CHANNELS; }
 
-uint8_t Chain::slow_channel() const {
+uint8_t Chain::slow_channel() const { return slow_; }
+
+// Worked out when a Firmware Version changes, not every cycle.
+uint8_t Chain::find_slow_channel() const {
   uint8_t slow = PERSEUS_CHANNELS;
   for (uint8_t i = 0; i < PERSEUS_CHANNELS; ++i)
     if (firmware_[i] < dxl::xh430::FAST_SYNC_READ_MIN_FIRMWARE &&
@@ -397,8 +411,14 @@ void Chain::take_positions(uint32_t now_us) {
     read_ok_[i] = false;
     switch (r.status) {
       case dxl::REPLY_OK:
-        present_[i] = to_file(i, r.value_in_block(PRESENT_POSITION, kFeedbackFirst));
-        current_[i] = static_cast<int16_t>(r.value_in_block(PRESENT_CURRENT, kFeedbackFirst));
+        if (r.len < kFeedbackLen) {  // cannot happen: an OK reply has the length asked for
+          if (corrupt_units_[i] < 500) corrupt_units_[i] = static_cast<uint16_t>(corrupt_units_[i] + 2);
+          break;
+        }
+        // Present Position (4 bytes) and Present Current (2, signed), read in
+        // place: every cycle, for every actuator
+        present_[i] = to_file(i, static_cast<int32_t>(le32(r.data + kPositionAt)));
+        current_[i] = static_cast<int16_t>(r.data[kCurrentAt] | r.data[kCurrentAt + 1] << 8);
         seen_[i] = true;
         read_ok_[i] = true;
         leak(&miss_units_[i]);
@@ -764,7 +784,10 @@ void Chain::job_step_done(uint32_t now_us) {
     return;
   }
   // the ping's third byte is the Firmware Version: it decides the periodic read
-  if (s.op == OP_PING_CHECK) firmware_[ch] = r.len >= 3 ? r.data[2] : 0;
+  if (s.op == OP_PING_CHECK) {
+    firmware_[ch] = r.len >= 3 ? r.data[2] : 0;
+    slow_ = find_slow_channel();
+  }
   if (s.op == OP_PING_CHECK && r.len >= 2) {
     uint16_t model = static_cast<uint16_t>(r.data[0] | (r.data[1] << 8));
     if (model != dxl::xh430::MODEL_XH430_W210) {

@@ -134,6 +134,7 @@ class Chain {
   void job_finish(bool ok, uint8_t id, const char* text);
   void fill_feedback(ChainFeedback* fb);
   void take_positions(uint32_t now_us);
+  uint8_t find_slow_channel() const;
   static void leak(uint16_t* units);
   uint16_t to_bus(uint8_t ch, int32_t file_count) const;
   bool start_periodic_read();
@@ -159,6 +160,7 @@ class Chain {
   bool read_ok_[PERSEUS_CHANNELS];
   bool fresh_;
   uint8_t firmware_[PERSEUS_CHANNELS];  // Firmware Version from the bring-up ping; 0 unknown
+  uint8_t slow_;                        // slow_channel() of firmware_
 
   // jobs
   uint8_t job_;
