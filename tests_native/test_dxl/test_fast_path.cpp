@@ -361,3 +361,44 @@ TEST(ReadRequestKept, SameBytesAsEncodingEveryTime) {
   EXPECT_EQ(dxl::ERR_DUPLICATE_ID, m.last_error());
   EXPECT_FALSE(m.start_sync_read(126, 10, nullptr, 4));
 }
+
+// The typed Sync Write keeps its checked ID list and its header's CRC
+// between cycles: one master asked again and again, with the same or other
+// lists, entries and values (FF FF FD among them), sends what the encoder
+// builds every time, and still refuses a bad list after a good one.
+TEST(SyncWriteKept, SameBytesAsEncodingEveryTime) {
+  namespace x = dxl::xh430;
+  FakePort port(1000000);
+  dxl::Master m(port);
+  const uint8_t a[4] = {1, 2, 3, 4}, b[4] = {1, 2, 4, 3}, c3[3] = {7, 8, 9};
+  const int32_t plain[4] = {1024, 2048, 3072, 4095}, spelled[4] = {0x00FDFFFF, 7, 0x7FFFFFFF, 0};
+  struct Ask {
+    const dxl::Entry* e;
+    const uint8_t* ids;
+    uint8_t n;
+    const int32_t* v;
+  } asks[] = {{&x::GOAL_POSITION, a, 4, plain}, {&x::GOAL_POSITION, a, 4, plain},  {&x::GOAL_POSITION, b, 4, plain},
+              {&x::GOAL_VELOCITY, b, 4, spelled}, {&x::GOAL_VELOCITY, b, 4, plain}, {&x::GOAL_POSITION, b, 3, plain},
+              {&x::GOAL_POSITION, c3, 3, plain},  {&x::GOAL_PWM, c3, 3, plain},     {&x::GOAL_POSITION, a, 4, plain}};
+  for (size_t k = 0; k < sizeof asks / sizeof asks[0]; ++k) {
+    const Ask& q = asks[k];
+    port.sent.clear();
+    m.abort();
+    int32_t v[4];
+    for (uint8_t i = 0; i < q.n; ++i) v[i] = q.e->size == 4 ? q.v[i] : q.v[i] % 800;
+    ASSERT_TRUE(m.start_sync_write(*q.e, q.ids, v, q.n)) << k << " error " << (int)m.last_error();
+    uint8_t data[16];
+    for (uint8_t i = 0; i < q.n; ++i) dxl::put_value(*q.e, v[i], data + q.e->size * i);
+    uint8_t want[64];
+    size_t len = dxl::encode_sync_write(want, sizeof want, q.e->address, q.e->size, q.ids, data, q.n);
+    ASSERT_GT(len, 0u);
+    EXPECT_EQ(Bytes(want, want + len), port.sent) << "ask " << k;
+  }
+  m.abort();
+  const uint8_t dup[4] = {1, 2, 2, 4}, bad[4] = {1, 2, 3, 254};
+  EXPECT_FALSE(m.start_sync_write(x::GOAL_POSITION, dup, plain, 4));
+  EXPECT_EQ(dxl::ERR_DUPLICATE_ID, m.last_error());
+  EXPECT_FALSE(m.start_sync_write(x::GOAL_POSITION, bad, plain, 4));
+  EXPECT_EQ(dxl::ERR_BAD_ID, m.last_error());
+  EXPECT_FALSE(m.start_sync_write(x::GOAL_POSITION, nullptr, plain, 4));
+}

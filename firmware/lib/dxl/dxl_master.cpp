@@ -29,7 +29,7 @@ Master::Master(Port& port)
       any_id_(false), slot_fault_(REPLY_PENDING), return_delay_us_(500), margin_us_(0),
       level_(2), baud_(0), line_free_(0), line_known_(false), t_start_(0), ref_(0),
       tx_deadline_(0), window_end_(0), last_duration_us_(0), last_error_(ERR_NONE), req_inst_(0), req_n_(0),
-      req_addr_(0), req_len_(0), req_size_(0) {
+      req_addr_(0), req_len_(0), req_size_(0), wr_n_(0), wr_addr_(0), wr_size_(0), wr_head_crc_(0) {
   reset_stats();
   for (uint8_t i = 0; i < MAX_REPLIES; ++i) {
     replies_[i].id = 0;
@@ -636,7 +636,8 @@ bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t*
                               uint8_t n) {
   if (!precheck()) return false;
   if (!e.writable) return refuse(ERR_READ_ONLY);
-  MasterError err = check_id_list(ids, n, 0xFF);
+  const bool same = ids && wr_n_ != 0 && n == wr_n_ && e.address == wr_addr_ && e.size == wr_size_ && memcmp(ids, wr_ids_, n) == 0;
+  MasterError err = same ? ERR_NONE : check_id_list(ids, n, 0xFF);
   if (err != ERR_NONE) return refuse(err);
   if (!values) return refuse(ERR_BAD_ARGUMENT);
   for (uint8_t i = 0; i < n; ++i)
@@ -663,7 +664,17 @@ bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t*
       const uint8_t head[8] = {0xFF, 0xFF, 0xFD, 0x00, BROADCAST_ID, (uint8_t)((plen + 3) & 0xFF),
                                (uint8_t)((plen + 3) >> 8), SYNC_WRITE};
       memcpy(tx_, head, sizeof head);
-      const uint16_t crc = crc16(0, tx_, 8 + plen);
+      if (!same) {
+        wr_n_ = 0;
+        wr_head_crc_ = crc16(0, tx_, 12);  // header, address and length: fixed while the list is
+        if (n <= MAX_REPLIES) {
+          memcpy(wr_ids_, ids, n);
+          wr_addr_ = e.address;
+          wr_size_ = e.size;
+          wr_n_ = n;
+        }
+      }
+      const uint16_t crc = crc16(wr_head_crc_, tx_ + 12, plen - 4);
       tx_[8 + plen] = (uint8_t)(crc & 0xFF);
       tx_[9 + plen] = (uint8_t)(crc >> 8);
       return launch(10 + plen);

@@ -196,6 +196,13 @@ class Master {
   uint8_t req_ids_[MAX_REPLIES];
   uint8_t req_[32];
   uint8_t req_size_;  // 0: none kept
+  // The typed Sync Write of the last cycle: its ID list (checked then) and
+  // the CRC of its header, the same every cycle while the list and entry are
+  uint8_t wr_ids_[MAX_REPLIES];
+  uint8_t wr_n_;       // 0: none kept
+  uint16_t wr_addr_;
+  uint8_t wr_size_;
+  uint16_t wr_head_crc_;
 };
 
 }  // namespace dxl
