@@ -50,12 +50,13 @@ size_t FastReplyDecoder::take_whole(const uint8_t* buf, size_t n) {
   const uint8_t declared = (uint8_t)((field - 1) / per);
   // Every section's CRC covers all bytes before it: a clean reply has no
   // difference anywhere (feed() would find every section intact).
-  uint16_t crc = crc16(0, buf, 8);
-  const uint8_t* sec = buf + 8;
-  for (uint8_t i = 0; i < declared; ++i, sec += per) {
-    crc = crc16(crc, sec, (size_t)len_ + 2);
-    if (crc != (uint16_t)(sec[len_ + 2] | (sec[len_ + 3] << 8))) return 0;
-    crc = crc16(crc, sec + len_ + 2, 2);
+  // One CRC run from each section's CRC field to the next one's (fewer,
+  // longer runs: the block loop takes four bytes at a time).
+  uint16_t crc = crc16(0, buf, 8u + len_ + 2u);
+  const uint8_t* field_at = buf + 8 + len_ + 2;
+  for (uint8_t i = 0; i < declared; ++i, field_at += per) {
+    if (crc != (uint16_t)(field_at[0] | (field_at[1] << 8))) return 0;
+    crc = crc16(crc, field_at, i + 1 < declared ? per : 2u);
   }
   // The state feed() leaves after the last section.
   garbage_ += 3;  // feed() counts FF FF FD as hunted bytes before the 00 completes the header
