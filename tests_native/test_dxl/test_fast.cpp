@@ -331,3 +331,86 @@ TEST_F(FastTest, SyncReadAfterFastRead) {
   EXPECT_TRUE(m.all_ok());
   EXPECT_EQ(10, m.reply(1).value(x::PRESENT_POSITION));
 }
+
+// A reply taken whole (in one chunk: the in-order shortcut where it applies)
+// settles every slot as the same reply fed a byte per poll does (each section
+// through on_fast()): in order, with servo errors, alerts, IDs out of order,
+// an unknown ID, too few sections, a corrupt one.
+TEST(FastWhole, SettlesAsFedByteByByte) {
+  struct Case {
+    const char* name;
+    std::vector<FastSection> s;
+    int declared;
+  };
+  std::vector<Case> cases;
+  cases.push_back(Case{"in order", four(2000), -1});
+  {
+    std::vector<FastSection> s = four(100);
+    s[1].err = dxl::ACCESS_ERROR;
+    s[3].err = 0x80;
+    cases.push_back(Case{"servo error and alert", s, -1});
+  }
+  {
+    std::vector<FastSection> s = four(7);
+    std::swap(s[1], s[2]);
+    cases.push_back(Case{"two swapped", s, -1});
+  }
+  {
+    std::vector<FastSection> s = four(7);
+    s[0].id = 9;
+    cases.push_back(Case{"unknown ID first", s, -1});
+  }
+  {
+    std::vector<FastSection> s = four(7);
+    s.pop_back();
+    cases.push_back(Case{"three of four", s, 3});
+  }
+  {
+    std::vector<FastSection> s = four(7);
+    s.erase(s.begin());
+    cases.push_back(Case{"first missing", s, 3});
+  }
+  for (size_t c = 0; c < cases.size(); ++c) {
+    Bytes reply = fast_status(cases[c].s, 4, cases[c].declared);
+    FakePort whole_port(1000000), fed_port(1000000);
+    dxl::Master whole(whole_port), fed(fed_port);
+    for (dxl::Master* m : {&whole, &fed}) {
+      m->set_return_delay_us(0);
+      m->set_timeout_margin_us(0);
+      ASSERT_TRUE(m->start_fast_sync_read(x::PRESENT_POSITION, IDS4, 4));
+    }
+    whole_port.arrive(100, reply);
+    for (size_t i = 0; i < reply.size(); ++i) fed_port.arrive((uint32_t)(100 + i), Bytes{reply[i]});
+    whole_port.now = 100;
+    whole.poll();
+    for (uint32_t t = 100; t < 100 + reply.size(); ++t) {
+      fed_port.now = t;
+      fed.poll();
+    }
+    // then both run to their deadlines
+    for (uint32_t t = 200; t < 5000; t += 50) {
+      whole_port.now = fed_port.now = t;
+      whole.poll();
+      fed.poll();
+    }
+    SCOPED_TRACE(cases[c].name);
+    ASSERT_FALSE(whole.busy());
+    ASSERT_FALSE(fed.busy());
+    for (uint8_t i = 0; i < 4; ++i) {
+      EXPECT_EQ(fed.reply(i).status, whole.reply(i).status) << "slot " << (int)i;
+      EXPECT_EQ(fed.reply(i).error, whole.reply(i).error) << "slot " << (int)i;
+      if (fed.reply(i).status == dxl::REPLY_OK) {
+        EXPECT_EQ(fed.reply(i).value(x::PRESENT_POSITION), whole.reply(i).value(x::PRESENT_POSITION));
+      }
+    }
+    const dxl::MasterStats& a = whole.stats();
+    const dxl::MasterStats& b = fed.stats();
+    EXPECT_EQ(b.replies_ok, a.replies_ok);
+    EXPECT_EQ(b.timeouts, a.timeouts);
+    EXPECT_EQ(b.crc_errors, a.crc_errors);
+    EXPECT_EQ(b.malformed, a.malformed);
+    EXPECT_EQ(b.servo_errors, a.servo_errors);
+    EXPECT_EQ(b.stray_packets, a.stray_packets);
+    EXPECT_EQ(b.bytes_received, a.bytes_received);
+  }
+}

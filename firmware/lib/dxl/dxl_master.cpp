@@ -348,6 +348,32 @@ void Master::on_fast(FastReplyDecoder::Event ev, uint32_t now) {
   answered(j, p, now);
 }
 
+// The usual reply, taken whole: every awaited section, intact, in list order,
+// before any slot was settled. Then on_fast() for each would settle each slot
+// by its own section and finish; this does the same without the search.
+// False (nothing done) for anything else.
+bool Master::take_fast_in_order(uint32_t now) {
+  if (!busy_ || !tx_complete_ || cur_ != 0 || fast_dec_.sections() != n_ || n_ == 0) return false;
+  for (uint8_t i = 0; i < n_; ++i) {
+    fast_dec_.select(i);
+    if (early_[i] || replies_[i].id != fast_dec_.id()) return false;
+  }
+  StatusPacket p;
+  p.param_len = fast_dec_.data_len();
+  for (uint8_t i = 0; i < n_; ++i) {
+    fast_dec_.select(i);
+    p.id = fast_dec_.id();
+    p.error = fast_dec_.error();
+    p.params = fast_dec_.data();
+    fill(i, p);
+  }
+  cur_ = n_;
+  ref_ = now;
+  slot_fault_ = REPLY_PENDING;
+  finish(now);
+  return true;
+}
+
 // The slots after the current one that already answered ahead of their turn;
 // the next slot is timed from now (no earlier than those answers).
 void Master::take_early(uint32_t now) {
@@ -397,9 +423,11 @@ bool Master::poll() {
       if (fast_) {
         size_t used = chunk[i] == 0xFF ? fast_dec_.take_whole(chunk + i, k - i) : 0;
         if (used) {
-          for (uint8_t s = 0; s < fast_dec_.sections(); ++s) {
-            fast_dec_.select(s);
-            on_fast(FastReplyDecoder::SECTION, now);
+          if (!take_fast_in_order(now)) {
+            for (uint8_t s = 0; s < fast_dec_.sections(); ++s) {
+              fast_dec_.select(s);
+              on_fast(FastReplyDecoder::SECTION, now);
+            }
           }
           i += used;
         } else {

@@ -156,6 +156,7 @@ class Master {
   bool replies_to_unicast(uint8_t inst) const;
   void push_tx(uint32_t now);
   void on_event(StatusDecoder::Event ev, uint32_t now);
+  bool take_fast_in_order(uint32_t now);
   void on_fast(FastReplyDecoder::Event ev, uint32_t now);
   void answered(uint8_t j, const StatusPacket& p, uint32_t now);
   void fill(uint8_t i, const StatusPacket& p);
