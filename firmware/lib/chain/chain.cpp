@@ -462,18 +462,21 @@ void Chain::fill_feedback(ChainFeedback* fb) {
   fresh_ = false;
 }
 
+// Whole arrays at a time (fixed sizes: the compiler copies them in words).
 void Chain::last_feedback(ChainFeedback* fb) const {
+  static_assert(sizeof fb->present == sizeof present_ && sizeof fb->current == sizeof current_ &&
+                    sizeof fb->read_ok == sizeof read_ok_ && sizeof fb->misses == sizeof misses_ &&
+                    sizeof fb->corrupt == sizeof corrupt_ && sizeof fb->error == sizeof error_,
+                "ChainFeedback's arrays are the chain's own");
   fb->fresh = fresh_;
+  memcpy(fb->read_ok, read_ok_, sizeof fb->read_ok);
+  memcpy(fb->present, present_, sizeof fb->present);
+  memcpy(fb->current, current_, sizeof fb->current);
+  memcpy(fb->misses, misses_, sizeof fb->misses);
+  memcpy(fb->corrupt, corrupt_, sizeof fb->corrupt);
+  memcpy(fb->error, error_, sizeof fb->error);
   bool valid = true;
-  for (uint8_t i = 0; i < PERSEUS_CHANNELS; ++i) {
-    fb->read_ok[i] = read_ok_[i];
-    fb->present[i] = present_[i];
-    fb->current[i] = current_[i];
-    fb->misses[i] = misses_[i];
-    fb->corrupt[i] = corrupt_[i];
-    fb->error[i] = error_[i];
-    valid = valid && seen_[i];
-  }
+  for (uint8_t i = 0; i < PERSEUS_CHANNELS; ++i) valid = valid && seen_[i];
   fb->valid = valid;
 }
 

@@ -50,6 +50,11 @@ class FastReplyDecoder {
   // feed() the bytes instead, which attributes the fault.
   size_t take_whole(const uint8_t* buf, size_t n);
   void select(uint8_t i);
+  // After take_whole(): section i as received (ERR, ID, data), without
+  // selecting it; null if there is none.
+  const uint8_t* whole_section(uint8_t i) const {
+    return whole_ && i < done_ ? whole_ + (size_t)i * (len_ + 4u) : 0;
+  }
   // Forget any partial packet.
   void reset();
   // A header has been taken and its packet is not complete.

@@ -355,16 +355,16 @@ void Master::on_fast(FastReplyDecoder::Event ev, uint32_t now) {
 bool Master::take_fast_in_order(uint32_t now) {
   if (!busy_ || !tx_complete_ || cur_ != 0 || fast_dec_.sections() != n_ || n_ == 0) return false;
   for (uint8_t i = 0; i < n_; ++i) {
-    fast_dec_.select(i);
-    if (early_[i] || replies_[i].id != fast_dec_.id()) return false;
+    const uint8_t* sec = fast_dec_.whole_section(i);
+    if (!sec || early_[i] || replies_[i].id != sec[1]) return false;
   }
   StatusPacket p;
   p.param_len = fast_dec_.data_len();
   for (uint8_t i = 0; i < n_; ++i) {
-    fast_dec_.select(i);
-    p.id = fast_dec_.id();
-    p.error = fast_dec_.error();
-    p.params = fast_dec_.data();
+    const uint8_t* sec = fast_dec_.whole_section(i);
+    p.error = sec[0];
+    p.id = sec[1];
+    p.params = sec + 2;
     fill(i, p);
   }
   cur_ = n_;
