@@ -249,7 +249,7 @@ TEST(Interp, LookAheadGivesTheGoalsOfAnEntryComputedAtOnce) {
     traj_sample(g_t, &fresh, us, a);
     traj_sample(g_t, &run, us, b);
     for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) ASSERT_EQ(a[ch], b[ch]) << us << " ch " << int(ch);
-    if (run.ahead_step == 2 * PERSEUS_CHANNELS + 1) ++full_ahead;
+    if (run.ahead_step == TRAJ_AHEAD_STEPS) ++full_ahead;
     // the cached coefficients themselves are the same, bit for bit
     if (run.seg == fresh.seg)
       for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {

@@ -146,8 +146,21 @@ bool fixed_goal(const TrajCursor* c, uint8_t ch, int32_t sq, int32_t* r) {
   return true;
 }
 
-// Look-ahead steps: a tangent per channel, a cubic per channel, then 1/h.
-const uint8_t AHEAD_STEPS = 2 * PERSEUS_CHANNELS + 1;
+// Look-ahead steps for the next segment, one a cycle: a tangent per channel,
+// then its cubic per channel, then that cubic's fixed-point form per channel,
+// then 1/h. Small steps keep what any one cycle adds small (the worst
+// cycle is what the CPU budget is judged on: docs/performance.md).
+const uint8_t AHEAD_CUBIC = PERSEUS_CHANNELS;
+const uint8_t AHEAD_FIXED = 2 * PERSEUS_CHANNELS;
+const uint8_t AHEAD_INV_H = 3 * PERSEUS_CHANNELS;
+static_assert(AHEAD_INV_H + 1 == TRAJ_AHEAD_STEPS, "the header's count of look-ahead steps");
+
+// x == 0.0f (either zero) from its bits: no soft-float compare on the M3.
+bool is_zero(float x) {
+  uint32_t b;
+  memcpy(&b, &x, sizeof b);
+  return (b << 1) == 0;
+}
 
 // Fills the cursor's cache for segment seg. Moving on to the next segment,
 // its first tangents are the ones the last segment ended with, and what the
@@ -158,14 +171,14 @@ void enter_segment(const Trajectory& t, TrajCursor* c, uint16_t seg) {
   c->seg = seg;
   c->t0_us = t.wp[seg].t_ms * 1000u;
   c->t1_us = t.wp[seg + 1].t_ms * 1000u;
-  c->inv_h_us = done >= AHEAD_STEPS ? c->ahead_inv_h_us : 1.0f / (float)(c->t1_us - c->t0_us);
+  c->inv_h_us = done > AHEAD_INV_H ? c->ahead_inv_h_us : 1.0f / (float)(c->t1_us - c->t0_us);
   c->flat = 0;
   c->float_only = 0;
   for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
     const float m1 = done > ch ? c->ahead_m1[ch] : tangent_of(t, seg + 1, ch);
     Cubic q;
-    if (done > PERSEUS_CHANNELS + ch) {
-      q.base = (float)t.wp[seg].goal[ch];
+    if (done > AHEAD_CUBIC + ch) {
+      q.base = c->ahead_base[ch];
       q.c1 = c->ahead_c1[ch];
       q.c2 = c->ahead_c2[ch];
       q.c3 = c->ahead_c3[ch];
@@ -183,9 +196,9 @@ void enter_segment(const Trajectory& t, TrajCursor* c, uint16_t seg) {
     c->hi[ch] = a < b ? b : a;
     c->start[ch] = a;
     // base + s (0 + s (0 + s 0)) is base exactly: no need to evaluate it
-    if (q.c1 == 0.0f && q.c2 == 0.0f && q.c3 == 0.0f) {
+    if (is_zero(q.c1) && is_zero(q.c2) && is_zero(q.c3)) {
       c->flat = (uint8_t)(c->flat | (1u << ch));
-    } else if (done > PERSEUS_CHANNELS + ch) {
+    } else if (done > AHEAD_FIXED + ch) {
       for (int i = 0; i < 3; ++i) c->q[ch][i] = c->ahead_q[ch][i];
       c->margin[ch] = c->ahead_margin[ch];
       c->float_only = (uint8_t)(c->float_only | (c->ahead_float_only & (1u << ch)));
@@ -202,16 +215,24 @@ void enter_segment(const Trajectory& t, TrajCursor* c, uint16_t seg) {
 // cursor is in seg: the same calls enter_segment would make, spread out.
 void look_ahead(const Trajectory& t, TrajCursor* c) {
   const uint16_t nseg = c->ahead_seg;
-  if (c->ahead_step >= AHEAD_STEPS || nseg != c->seg + 1 || nseg + 1 >= t.count) return;
+  if (c->ahead_step >= TRAJ_AHEAD_STEPS || nseg != c->seg + 1 || nseg + 1 >= t.count) return;
   const uint8_t step = c->ahead_step;
-  if (step < PERSEUS_CHANNELS) {
+  if (step < AHEAD_CUBIC) {
     c->ahead_m1[step] = tangent_of(t, (uint16_t)(nseg + 1), step);
-  } else if (step < 2 * PERSEUS_CHANNELS) {
-    const uint8_t ch = (uint8_t)(step - PERSEUS_CHANNELS);
+  } else if (step < AHEAD_FIXED) {
+    const uint8_t ch = (uint8_t)(step - AHEAD_CUBIC);
     const Cubic q = cubic_from(t, nseg, ch, c->m1[ch], c->ahead_m1[ch]);
+    c->ahead_base[ch] = q.base;
     c->ahead_c1[ch] = q.c1;
     c->ahead_c2[ch] = q.c2;
     c->ahead_c3[ch] = q.c3;
+  } else if (step < AHEAD_INV_H) {
+    const uint8_t ch = (uint8_t)(step - AHEAD_FIXED);
+    Cubic q;
+    q.base = c->ahead_base[ch];
+    q.c1 = c->ahead_c1[ch];
+    q.c2 = c->ahead_c2[ch];
+    q.c3 = c->ahead_c3[ch];
     if (ch == 0) c->ahead_float_only = 0;
     if (!fix_cubic(q, t.wp[nseg].goal[ch], c->ahead_q[ch], &c->ahead_margin[ch]))
       c->ahead_float_only = (uint8_t)(c->ahead_float_only | (1u << ch));

@@ -16,6 +16,9 @@
 
 // Where the executor is in a trajectory, with the current segment's cubic
 // coefficients cached: C(s) = base + s (c1 + s (c2 + s c3)), s in [0, 1].
+// Look-ahead steps: a tangent, a cubic and its fixed-point form per channel, then 1/h.
+const uint8_t TRAJ_AHEAD_STEPS = 3 * PERSEUS_CHANNELS + 1;
+
 struct TrajCursor {
   uint16_t seg;                       // current segment: waypoints seg .. seg+1
   bool ready;                         // coefficients below belong to seg
@@ -37,12 +40,14 @@ struct TrajCursor {
   int32_t q[PERSEUS_CHANNELS][3];     // c1, c2, c3 in Q12
   uint16_t margin[PERSEUS_CHANNELS];  // Q12 units: more than float and fixed error together
   uint16_t start[PERSEUS_CHANNELS];   // base as a count (the goal at waypoint seg)
-  // Look-ahead for segment seg+1, valid when ahead_seg == seg+1 and ahead_step
-  // reached TRAJ_AHEAD_STEPS; a jump or a short segment computes at entry instead.
+  // Look-ahead for segment seg+1, one step a cycle, valid when ahead_seg ==
+  // seg+1; what a jump or a segment shorter than TRAJ_AHEAD_STEPS cycles
+  // left undone is computed at entry.
   uint16_t ahead_seg;                 // the segment the look-ahead is for
-  uint8_t ahead_step;                 // look-ahead steps done (tangents, cubics, 1/h)
+  uint8_t ahead_step;                 // steps done (tangents, cubics, fixed forms, 1/h)
   float ahead_m1[PERSEUS_CHANNELS];   // tangents at waypoint seg+2
-  float ahead_c1[PERSEUS_CHANNELS];   // the next segment's c1, c2, c3
+  float ahead_base[PERSEUS_CHANNELS]; // the next segment's base, c1, c2, c3
+  float ahead_c1[PERSEUS_CHANNELS];
   float ahead_c2[PERSEUS_CHANNELS];
   float ahead_c3[PERSEUS_CHANNELS];
   float ahead_inv_h_us;               // the next segment's 1 / length in us
