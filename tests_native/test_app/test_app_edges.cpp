@@ -141,3 +141,25 @@ TEST_F(AppTest, HelpAndUnknownCommandsOnTheConsole) {
 
 }  // namespace
 }  // namespace apptest
+
+// The control cycle fills the status snapshot in place: a read while that is
+// under way says the copy may be torn; one after it has the new values.
+TEST(StatusBoard, ReadDuringAWriteIsFlaggedAndAfterItIsWhole) {
+  StatusBoard board;
+  ControlStatus st;
+  ASSERT_TRUE(board.read(&st));
+  EXPECT_EQ(0u, st.cycles);
+  ControlStatus* w = board.begin_write();
+  w->cycles = 41;
+  w->baud = 1000000;
+  EXPECT_FALSE(board.read(&st)) << "half written";
+  w->cycles = 42;
+  board.end_write();
+  ASSERT_TRUE(board.read(&st));
+  EXPECT_EQ(42u, st.cycles);
+  EXPECT_EQ(1000000u, st.baud);
+  board.begin_write()->cycles = 43;
+  board.end_write();
+  ASSERT_TRUE(board.read(&st));
+  EXPECT_EQ(43u, st.cycles);
+}

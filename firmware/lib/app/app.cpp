@@ -612,7 +612,7 @@ void App::notify(const ControlNotice& n) {
 
 void App::control_publish(uint32_t now_us) {
   (void)now_us;
-  ControlStatus st;
+  ControlStatus& st = *status_.begin_write();
   st.phase = executor_.phase();
   st.online = chain_.online();
   st.torque = chain_.torque_on();
@@ -625,13 +625,11 @@ void App::control_publish(uint32_t now_us) {
   st.fast_read = chain_.fast_read();
   st.slow_channel = chain_.slow_channel();
   st.slow_firmware = chain_.firmware(st.slow_channel);
-  ChainFeedback fb;
-  chain_.last_feedback(&fb);
-  st.feedback = fb;
+  chain_.last_feedback(&st.feedback);
   memcpy(st.goal, last_goal_, sizeof st.goal);
   st.goal_written = goal_written_;
   st.summary = executor_.summary();
-  status_.publish(st);
+  status_.end_write();
 }
 
 // --- the loop side --------------------------------------------------------

@@ -66,13 +66,17 @@ struct ControlStatus {
 class StatusBoard {
  public:
   StatusBoard() : seq_(0) { memset(&data_, 0, sizeof data_); }
-  void publish(const ControlStatus& s) {
+  // The writer fills the snapshot in place between these two (no copy of
+  // its 150 bytes every control cycle); a reader meanwhile retries.
+  ControlStatus* begin_write() {
     uint32_t seq = seq_.load(std::memory_order_relaxed);
     seq_.store(seq + 1, std::memory_order_release);
     std::atomic_thread_fence(std::memory_order_release);
-    data_ = s;
+    return &data_;
+  }
+  void end_write() {
     std::atomic_thread_fence(std::memory_order_release);
-    seq_.store(seq + 2, std::memory_order_release);
+    seq_.store(seq_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
   }
   bool read(ControlStatus* out) const {
     for (int attempt = 0; attempt < 8; ++attempt) {
