@@ -476,6 +476,7 @@ void Chain::last_feedback(ChainFeedback* fb) const {
   memcpy(fb->corrupt, corrupt_, sizeof fb->corrupt);
   memcpy(fb->error, error_, sizeof fb->error);
   bool valid = true;
+  PERSEUS_UNROLL_CHANNELS
   for (uint8_t i = 0; i < PERSEUS_CHANNELS; ++i) valid = valid && seen_[i];
   fb->valid = valid;
 }

@@ -8,6 +8,12 @@
 #define PERSEUS_CHANNELS 4
 #define PERSEUS_JOINTS 3
 #define PERSEUS_GRIPPER_CHANNEL 3
+// Before a per-channel loop of the control cycle: unrolled, no loop branch
+// per channel (each taken branch costs up to 7 cycles from the Due's flash).
+#define PERSEUS_PRAGMA_(x) _Pragma(#x)
+#define PERSEUS_UNROLL_(n) PERSEUS_PRAGMA_(GCC unroll n)
+#define PERSEUS_UNROLL_CHANNELS PERSEUS_UNROLL_(PERSEUS_CHANNELS)
+#define PERSEUS_UNROLL_JOINTS PERSEUS_UNROLL_(PERSEUS_JOINTS)
 #define PERSEUS_DEFAULT_IDS {1, 2, 3, 4}
 
 // --- angle <-> count (perseus-system.md): 4096 counts a turn, joints 2048 = 0 deg

@@ -375,6 +375,7 @@ void Executor::cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out
 
   if (out) {
     out->write_goals = write_;
+    PERSEUS_UNROLL_CHANNELS
     for (uint8_t i = 0; i < PERSEUS_CHANNELS; i++) out->goal[i] = goal_[i];
   }
   if (sample) {
@@ -383,6 +384,7 @@ void Executor::cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out
     sample->cycle = cycle_no_;
     sample->phase = p;
     sample->health = 0;
+    PERSEUS_UNROLL_CHANNELS
     for (uint8_t i = 0; i < PERSEUS_CHANNELS; i++) {
       sample->goal[i] = goal_[i];
       int32_t v = fb.present[i];

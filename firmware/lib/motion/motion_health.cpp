@@ -5,6 +5,7 @@ static const uint8_t kAlertBit = 0x80;
 static const uint8_t kResultMask = 0x7F;
 
 uint8_t motion_link_fault(const ChainFeedback& fb, uint8_t max_missed, uint8_t* channel, int32_t* detail) {
+  PERSEUS_UNROLL_CHANNELS
   for (uint8_t i = 0; i < PERSEUS_CHANNELS; i++) {
     uint8_t cause = CAUSE_NONE;
     int32_t value = 0;
@@ -33,6 +34,7 @@ uint8_t motion_link_fault(const ChainFeedback& fb, uint8_t max_missed, uint8_t* 
 }
 
 void GoalHistory::push(const uint16_t goal[PERSEUS_CHANNELS]) {
+  PERSEUS_UNROLL_CHANNELS
   for (uint8_t i = 0; i < PERSEUS_CHANNELS; i++) goal_[head_][i] = goal[i];
   head_ = (uint8_t)((head_ + 1) % MOTION_GOAL_HISTORY);
   if (count_ < MOTION_GOAL_HISTORY) count_++;
@@ -43,6 +45,7 @@ bool GoalHistory::get(uint8_t lag, uint16_t out[PERSEUS_CHANNELS]) const {
   if (lag < 1) lag = 1;
   if (lag > count_) lag = count_;
   uint8_t slot = (uint8_t)((head_ + MOTION_GOAL_HISTORY - lag) % MOTION_GOAL_HISTORY);
+  PERSEUS_UNROLL_CHANNELS
   for (uint8_t i = 0; i < PERSEUS_CHANNELS; i++) out[i] = goal_[slot][i];
   return true;
 }
@@ -57,6 +60,7 @@ uint16_t motion_tracking_error(const ChainFeedback& fb, const uint16_t reference
                                uint8_t* channel) {
   uint32_t worst = 0;
   *channel = MOTION_CHANNEL_NONE;
+  PERSEUS_UNROLL_CHANNELS
   for (uint8_t i = 0; i < PERSEUS_CHANNELS; i++) {
     if (!fb.read_ok[i]) continue;
     uint32_t d = distance(fb.present[i], reference[i]);
@@ -102,6 +106,7 @@ void StallWatch::clear() {
 uint8_t StallWatch::update(uint32_t now_us, const ChainFeedback& fb, const uint16_t reference[PERSEUS_CHANNELS],
                            const MotionSettings& s, int32_t* current_ma) {
   *current_ma = 0;
+  PERSEUS_UNROLL_JOINTS
   for (uint8_t i = 0; i < PERSEUS_JOINTS; i++) {
     if (!fb.read_ok[i]) continue;  // says nothing either way
     int32_t current = fb.current[i] < 0 ? -(int32_t)fb.current[i] : fb.current[i];

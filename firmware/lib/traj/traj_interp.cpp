@@ -266,6 +266,7 @@ void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out
   const float s = (float)(t_us - c->t0_us) * c->inv_h_us;
   int32_t sq;
   const bool fixed = to_fixed(s, 29, &sq) && sq >= 0;  // s is in [0, 1]: always
+  PERSEUS_UNROLL_CHANNELS
   for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
     if (c->flat & (1u << ch)) {
       out[ch] = c->lo[ch];
