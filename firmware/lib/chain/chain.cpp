@@ -408,6 +408,18 @@ void Chain::take_positions(uint32_t now_us) {
   uint8_t n = master_.reply_count();
   for (uint8_t i = 0; i < n && i < PERSEUS_CHANNELS; ++i) {
     const dxl::Reply& r = master_.reply(i);
+    if (r.status == dxl::REPLY_OK && r.len >= kFeedbackLen && (miss_units_[i] | corrupt_units_[i]) == 0) {
+      // the usual case, healthy before and now: what the switch below would do
+      present_[i] = to_file(i, static_cast<int32_t>(le32(r.data + kPositionAt)));
+      current_[i] = static_cast<int16_t>(r.data[kCurrentAt] | r.data[kCurrentAt + 1] << 8);
+      seen_[i] = true;
+      read_ok_[i] = true;
+      error_[i] = r.error;
+      misses_[i] = 0;
+      corrupt_[i] = 0;
+      silent_[i] = false;
+      continue;
+    }
     read_ok_[i] = false;
     switch (r.status) {
       case dxl::REPLY_OK:
