@@ -402,3 +402,28 @@ TEST(SyncWriteKept, SameBytesAsEncodingEveryTime) {
   EXPECT_EQ(dxl::ERR_BAD_ID, m.last_error());
   EXPECT_FALSE(m.start_sync_write(x::GOAL_POSITION, nullptr, plain, 4));
 }
+
+// The kept request goes out from where it is kept: a port that takes it a
+// few bytes at a time still gets every byte, in order.
+TEST(ReadRequestKept, SentInPiecesFromWhereItIsKept) {
+  FakePort port(1000000);
+  dxl::Master m(port);
+  const uint8_t ids[4] = {1, 2, 3, 4};
+  ASSERT_TRUE(m.start_fast_sync_read(126, 10, ids, 4));
+  m.abort();
+  uint8_t want[64];
+  const size_t len = dxl::encode_fast_sync_read(want, sizeof want, 126, 10, ids, 4);
+  for (int round = 0; round < 2; ++round) {
+    port.sent.clear();
+    port.tx_room = 3;
+    ASSERT_TRUE(m.start_fast_sync_read(126, 10, ids, 4));  // the kept bytes
+    for (int k = 0; k < 20 && port.sent.size() < len; ++k) {
+      port.tx_room = 3;
+      port.now += 10;
+      m.poll();
+    }
+    EXPECT_EQ(Bytes(want, want + len), port.sent) << "round " << round;
+    m.abort();
+  }
+  port.tx_room = SIZE_MAX;
+}

@@ -25,7 +25,7 @@ int32_t Reply::value_in_block(const Entry& e, uint16_t block_addr) const {
 }
 
 Master::Master(Port& port)
-    : port_(port), fast_(false), tx_len_(0), tx_done_(0), n_(0), cur_(0), busy_(false), tx_complete_(false),
+    : port_(port), fast_(false), tx_src_(tx_), tx_len_(0), tx_done_(0), n_(0), cur_(0), busy_(false), tx_complete_(false),
       any_id_(false), slot_fault_(REPLY_PENDING), return_delay_us_(500), margin_us_(0),
       level_(2), baud_(0), line_free_(0), line_known_(false), t_start_(0), ref_(0),
       tx_deadline_(0), window_end_(0), last_duration_us_(0), last_error_(ERR_NONE), req_inst_(0), req_n_(0),
@@ -134,7 +134,7 @@ bool Master::replies_to_unicast(uint8_t inst) const {
 // from when it was queued (or from when the previous chunk ends).
 void Master::push_tx(uint32_t now) {
   while (tx_done_ < tx_len_) {
-    size_t k = port_.write(tx_ + tx_done_, tx_len_ - tx_done_);
+    size_t k = port_.write(tx_src_ + tx_done_, tx_len_ - tx_done_);
     if (k == 0) break;
     if (k > tx_len_ - tx_done_) k = tx_len_ - tx_done_;  // a port claiming more is not trusted
     tx_done_ += k;
@@ -152,7 +152,12 @@ void Master::push_tx(uint32_t now) {
 }
 
 // Send the packet in tx_[0..len) and start waiting for the armed replies.
-bool Master::launch(size_t len) {
+bool Master::launch(size_t len) { return launch_from(tx_, len); }
+
+// The same from another buffer that stays untouched until the packet is out
+// (the kept read request: no copy into tx_ every cycle).
+bool Master::launch_from(const uint8_t* packet, size_t len) {
+  tx_src_ = packet;
   if (len == 0) {
     n_ = 0;
     return refuse(ERR_DOES_NOT_FIT);
@@ -598,10 +603,7 @@ bool Master::cached_request(uint8_t inst, uint16_t addr, uint16_t len, const uin
 
 // Send a (Fast) Sync Read request: the kept bytes, or encoded and kept.
 bool Master::launch_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n, bool cached) {
-  if (cached) {
-    memcpy(tx_, req_, req_size_);
-    return launch(req_size_);
-  }
+  if (cached) return launch_from(req_, req_size_);
   size_t size = inst == FAST_SYNC_READ ? encode_fast_sync_read(tx_, sizeof tx_, addr, len, ids, n)
                                        : encode_sync_read(tx_, sizeof tx_, addr, len, ids, n);
   req_size_ = 0;

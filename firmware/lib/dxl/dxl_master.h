@@ -149,6 +149,7 @@ class Master {
   bool precheck();
   void arm();
   bool launch(size_t len);
+  bool launch_from(const uint8_t* packet, size_t len);
   void begin_tx(uint32_t now);
   void take_early(uint32_t now);
   void uncount(ReplyStatus s);
@@ -174,6 +175,7 @@ class Master {
   FastReplyDecoder fast_dec_;
   bool fast_;  // the transaction under way is a Fast Sync Read
   uint8_t tx_[DXL_MAX_TX_PACKET];
+  const uint8_t* tx_src_;  // the packet being sent: tx_, or the kept request req_
   size_t tx_len_, tx_done_;
   Reply replies_[MAX_REPLIES];
   uint16_t expect_len_[MAX_REPLIES];
