@@ -461,11 +461,11 @@ void App::control_cycle() {
   bool stop_now = stop_request_.exchange(false, std::memory_order_acq_rel);
   // A hold due this cycle is computed before the send (control_cycle's
   // send-first order below): a stop, or a link fault the fresh feedback shows.
-  uint8_t fault_channel;
-  int32_t fault_detail;
-  bool stopping = executor_.running() &&
-                  (stop_now || (fb.fresh && motion_link_fault(fb, executor_.settings().max_missed, &fault_channel,
-                                                              &fault_detail) != CAUSE_NONE));
+  // (the executor is handed the verdict: it would judge the same feedback again)
+  MotionLinkVerdict link;
+  const bool judged = executor_.running() && fb.fresh;
+  if (judged) link.cause = motion_link_fault(fb, executor_.settings().max_missed, &link.channel, &link.detail);
+  bool stopping = executor_.running() && (stop_now || (judged && link.cause != CAUSE_NONE));
   if (stop_now) {
     executor_.stop(t0);
     if (pending_run_) {
@@ -507,7 +507,7 @@ void App::control_cycle() {
   uint8_t before = executor_.phase();
   bool computed = false;
   if (stopping) {
-    executor_.cycle(t0, fb, &out, &sample);
+    executor_.cycle(t0, fb, &out, &sample, judged ? &link : nullptr);
     if (out.write_goals) unsent_ = out;
     computed = true;
   }
@@ -522,7 +522,7 @@ void App::control_cycle() {
     }
   }
   if (!computed) {
-    executor_.cycle(t0, fb, &out, &sample);
+    executor_.cycle(t0, fb, &out, &sample, judged ? &link : nullptr);
     // A busy cycle keeps its goal; a newer one replaces it, so the next free
     // slot writes the newest goal (a hold is computed once and kept until sent).
     if (out.write_goals) unsent_ = out;

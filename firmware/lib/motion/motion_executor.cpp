@@ -319,7 +319,8 @@ void Executor::set_phase(uint8_t p, uint32_t now_us) {
   phase_.store(p, std::memory_order_release);
 }
 
-void Executor::cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out, TelemetrySample* sample) {
+void Executor::cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out, TelemetrySample* sample,
+                     const MotionLinkVerdict* link) {
   write_ = false;
   uint8_t phase = phase_.load(std::memory_order_acquire);
   if (phase == PHASE_APPROACH || phase == PHASE_SMOOTH || phase == PHASE_STEP) {
@@ -347,7 +348,14 @@ void Executor::cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out
 
     uint8_t channel = MOTION_CHANNEL_NONE;
     int32_t detail = 0;
-    uint8_t cause = fb.fresh ? motion_link_fault(fb, cfg_.max_missed, &channel, &detail) : (uint8_t)CAUSE_NONE;
+    uint8_t cause = CAUSE_NONE;
+    if (fb.fresh && link) {  // the caller judged this feedback already (with cfg_.max_missed)
+      cause = link->cause;
+      channel = link->channel;
+      detail = link->detail;
+    } else if (fb.fresh) {
+      cause = motion_link_fault(fb, cfg_.max_missed, &channel, &detail);
+    }
     if (cause != CAUSE_NONE) {
       fail(now_us, fb, cause, channel, detail);
     } else if (late && gap > cfg_.late_limit_ms * 1000UL) {

@@ -67,8 +67,11 @@ class Executor {
   bool start(const Trajectory& t, MotionMode m, const ChainFeedback& fb, uint32_t now_us, const char** reason);
   // Hold where the arm is, from the next cycle on (no effect when not running).
   void stop(uint32_t now_us);
-  // One control cycle: bounded time, no I/O, no allocation. sample may be 0.
-  void cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out, TelemetrySample* sample);
+  // One control cycle: bounded time, no I/O, no allocation. sample may be 0;
+  // link: motion_link_fault()'s verdict on fb with settings().max_missed, if
+  // the caller has it already.
+  void cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out, TelemetrySample* sample,
+             const MotionLinkVerdict* link = nullptr);
   // The goals of the last cycle() went on the bus (a busy bus may skip some).
   void goals_written() { goal_on_bus_ = true; }
 

@@ -49,6 +49,13 @@ struct ChainFeedback {
   bool valid;                           // every channel has been read at least once
 };
 
+// motion_link_fault()'s answer for a feedback, when the caller already has it.
+struct MotionLinkVerdict {
+  uint8_t cause;
+  uint8_t channel;
+  int32_t detail;
+};
+
 // What the chain writes this cycle.
 struct MotionOutput {
   bool write_goals;                     // false: read positions only (feeds the bus watchdog)
