@@ -577,6 +577,13 @@ bool Master::start_factory_reset(uint8_t id, uint8_t option) {
   return launch(encode_factory_reset(tx_, sizeof tx_, id, option));
 }
 
+// A byte 0xFD among the low `size` bytes of v (the bytes a value puts on the wire).
+static bool has_fd_byte(uint32_t v, uint8_t size) {
+  uint32_t x = v ^ 0xFDFDFDFDu;  // an FD byte becomes a zero byte
+  if (size < 4) x |= 0xFFFFFFFFu << (8u * size);
+  return ((x - 0x01010101u) & ~x & 0x80808080u) != 0;
+}
+
 // ID list checks shared by sync and bulk: valid, distinct, not too many.
 static MasterError check_id_list(const uint8_t* ids, uint8_t n, uint8_t max) {
   if (!ids || n == 0) return ERR_BAD_ARGUMENT;
@@ -666,7 +673,8 @@ bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t*
                               uint8_t n) {
   if (!precheck()) return false;
   if (!e.writable) return refuse(ERR_READ_ONLY);
-  const bool same = ids && wr_n_ != 0 && n == wr_n_ && e.address == wr_addr_ && e.size == wr_size_ && memcmp(ids, wr_ids_, n) == 0;
+  bool same = ids && wr_n_ != 0 && n == wr_n_ && e.address == wr_addr_ && e.size == wr_size_;
+  for (uint8_t i = 0; same && i < n; ++i) same = ids[i] == wr_ids_[i];
   MasterError err = same ? ERR_NONE : check_id_list(ids, n, 0xFF);
   if (err != ERR_NONE) return refuse(err);
   if (!values) return refuse(ERR_BAD_ARGUMENT);
@@ -683,13 +691,17 @@ bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t*
     p[2] = e.size;
     p[3] = 0;
     uint8_t* q = p + 4;
+    // FF FF FD can only end at an FD: IDs never are one (at most 252), so
+    // look for the pattern only when a value or the address has one
+    bool fd = p[1] == 0xFD;
     for (uint8_t i = 0; i < n; ++i) {
       *q++ = ids[i];
       put_value(e, values[i], q);
       q += e.size;
+      fd = fd || has_fd_byte((uint32_t)values[i], e.size);
     }
     bool pattern = false;
-    for (size_t k = 2; k < plen && !pattern; ++k) pattern = p[k] == 0xFD && p[k - 1] == 0xFF && p[k - 2] == 0xFF;
+    for (size_t k = 2; fd && k < plen && !pattern; ++k) pattern = p[k] == 0xFD && p[k - 1] == 0xFF && p[k - 2] == 0xFF;
     if (!pattern) {
       const uint8_t head[8] = {0xFF, 0xFF, 0xFD, 0x00, BROADCAST_ID, (uint8_t)((plen + 3) & 0xFF),
                                (uint8_t)((plen + 3) >> 8), SYNC_WRITE};
