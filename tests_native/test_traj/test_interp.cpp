@@ -257,6 +257,8 @@ TEST(Interp, LookAheadGivesTheGoalsOfAnEntryComputedAtOnce) {
         ASSERT_EQ(memcmp(&run.c3[ch], &fresh.c3[ch], sizeof(float)), 0) << us;
         ASSERT_EQ(memcmp(&run.m1[ch], &fresh.m1[ch], sizeof(float)), 0) << us;
         ASSERT_EQ(run.flat, fresh.flat) << us;
+        ASSERT_EQ(run.inv_q, fresh.inv_q) << us;
+        ASSERT_EQ(run.inv_shift, fresh.inv_shift) << us;
         ASSERT_EQ(run.float_only, fresh.float_only) << us;
         if (run.flat & (1u << ch)) continue;
         for (int i = 0; i < 3; ++i) ASSERT_EQ(run.q[ch][i], fresh.q[ch][i]) << us;
@@ -341,5 +343,31 @@ TEST(Interp, FixedPointGoalsAreTheFloatOnesNearRoundingBoundaries) {
     traj_sample(g_t, &c, us, out);
     for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch)
       ASSERT_EQ(out[ch], float_goal(g_t, us, ch)) << "us " << us << " ch " << int(ch);
+  }
+}
+
+// The scale of s is the exact floor(2^(29 + shift) / h) for every length a
+// segment can have, and dt * inv_q >> shift stays within 1.5 units of dt 2^29 / h.
+TEST(Interp, SScaleIsTheExactQuotient) {
+  std::vector<uint32_t> hs = {1, 2, 3, 999, 1000, 1001, 4095, 65535, 65536, 100000, 999999,
+                              0x7FFFFFFFu, 0x80000000u, 0x80000001u, 0xFFFFFFFFu};
+  uint32_t seed = 7;
+  for (int i = 0; i < 20000; ++i) {
+    seed = seed * 1103515245u + 12345u;
+    hs.push_back((seed >> (seed % 31)) | 1u);
+  }
+  for (uint32_t h : hs) {
+    uint32_t q;
+    uint8_t shift;
+    traj_s_scale(h, &q, &shift);
+    const unsigned __int128 want = ((unsigned __int128)1 << (29 + shift)) / h;
+    ASSERT_EQ((uint64_t)want, (uint64_t)q) << "h " << h;
+    ASSERT_GE(q, 1u << 30) << "h " << h;
+    for (uint32_t dt : {0u, h / 3, h / 2, h - 1}) {
+      const double exact = (double)dt * 536870912.0 / (double)h;
+      const double got = (double)(((uint64_t)dt * q) >> shift);
+      ASSERT_LE(got, exact) << "h " << h << " dt " << dt;
+      ASSERT_GT(got, exact - 1.5) << "h " << h << " dt " << dt;
+    }
   }
 }

@@ -113,23 +113,32 @@ bool to_fixed(float x, int shift, int32_t* out) {
 // The fixed-point form q of cubic cu (whose base is the count start) and its
 // margin; false: the float evaluation only.
 // Error budget in Q12 units (1/4096 count), against the float evaluation:
-// the float Horner scheme and its + 0.5 make 7 roundings, each at most
-// 2^-24 of a value no larger than M = |base| + |c1| + |c2| + |c3| (s <= 1),
-// so under 8 (M + 1) 2^-24 counts = (M + 1) / 512 units; the fixed one
-// truncates three coefficients and three products (each under one unit) and
-// s to Q29 (under 2^-29, times |dC/ds| <= 3 M: under 3 units while
-// |c| < 2^17 counts): under 9 units. margin is their sum and 6 more.
+// - the float Horner scheme and its + 0.5 make 7 roundings, each at most
+//   2^-24 of a value no larger than M = |base| + |c1| + |c2| + |c3| (s <= 1),
+//   so under 8 (M + 1) 2^-24 counts = (M + 1) / 512 units;
+// - the float s = fl(dt) * fl(1 / fl(h)) is within 2^-22 of dt / h (four
+//   roundings of 2^-24), which moves the float cubic by at most
+//   |dC/ds| 2^-22 <= 3 Mc 2^-22 counts = 3 Mc / 1024 units, Mc = |c1| + |c2| + |c3|;
+// - the fixed one truncates three coefficients and three products (each
+//   under one unit) and its s is under 1.5 Q29 units from dt / h (s_scale),
+//   times |dC/ds| <= 3 Mc: under 5 units while Mc < 2^17 counts: under 11 units.
+// margin is their sum and 6 more.
 bool fix_cubic(const Cubic& cu, uint16_t start, int32_t q[3], uint16_t* margin) {
   const int32_t lim = (int32_t)1 << 29;  // |q| < 2^29: Horner's sums stay inside int32
   if (!to_fixed(cu.c1, 12, &q[0]) || !to_fixed(cu.c2, 12, &q[1]) || !to_fixed(cu.c3, 12, &q[2])) return false;
-  uint32_t mq = (uint32_t)start << 12;
+  uint32_t mc = 0;
   for (int i = 0; i < 3; ++i) {
     if (q[i] >= lim || -q[i] >= lim) return false;
-    mq += (uint32_t)(q[i] < 0 ? -q[i] : q[i]);
+    mc += (uint32_t)(q[i] < 0 ? -q[i] : q[i]);
   }
-  *margin = (uint16_t)((mq >> 21) + 2 + 9 + 6);  // (M + 1) / 512 rounded up, the fixed error, spare
+  const uint32_t mq = ((uint32_t)start << 12) + mc;
+  // (M + 1) / 512 and 3 Mc / 1024 rounded up, the fixed error, spare
+  const uint32_t m = (mq >> 21) + 2 + 3 * (mc >> 22) + 3 + 11 + 6;
+  *margin = (uint16_t)(m > 0xFFFF ? 0xFFFF : m);
   return true;
 }
+
+
 
 // The goal of channel ch at sq (s in Q29), rounded as
 // (int32_t)(v + 0.5f) of the float cubic would, or false when the fixed
@@ -153,7 +162,8 @@ bool fixed_goal(const TrajCursor* c, uint8_t ch, int32_t sq, int32_t* r) {
 const uint8_t AHEAD_CUBIC = PERSEUS_CHANNELS;
 const uint8_t AHEAD_FIXED = 2 * PERSEUS_CHANNELS;
 const uint8_t AHEAD_INV_H = 3 * PERSEUS_CHANNELS;
-static_assert(AHEAD_INV_H + 1 == TRAJ_AHEAD_STEPS, "the header's count of look-ahead steps");
+const uint8_t AHEAD_INV_Q = AHEAD_INV_H + 1;
+static_assert(AHEAD_INV_Q + 1 == TRAJ_AHEAD_STEPS, "the header's count of look-ahead steps");
 
 // x == 0.0f (either zero) from its bits: no soft-float compare on the M3.
 bool is_zero(float x) {
@@ -172,6 +182,12 @@ void enter_segment(const Trajectory& t, TrajCursor* c, uint16_t seg) {
   c->t0_us = t.wp[seg].t_ms * 1000u;
   c->t1_us = t.wp[seg + 1].t_ms * 1000u;
   c->inv_h_us = done > AHEAD_INV_H ? c->ahead_inv_h_us : 1.0f / (float)(c->t1_us - c->t0_us);
+  if (done > AHEAD_INV_Q) {
+    c->inv_q = c->ahead_inv_q;
+    c->inv_shift = c->ahead_inv_shift;
+  } else {
+    traj_s_scale(c->t1_us - c->t0_us, &c->inv_q, &c->inv_shift);
+  }
   c->flat = 0;
   c->float_only = 0;
   for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
@@ -236,8 +252,10 @@ void look_ahead(const Trajectory& t, TrajCursor* c) {
     if (ch == 0) c->ahead_float_only = 0;
     if (!fix_cubic(q, t.wp[nseg].goal[ch], c->ahead_q[ch], &c->ahead_margin[ch]))
       c->ahead_float_only = (uint8_t)(c->ahead_float_only | (1u << ch));
-  } else {
+  } else if (step == AHEAD_INV_H) {
     c->ahead_inv_h_us = 1.0f / (float)(t.wp[nseg + 1].t_ms * 1000u - t.wp[nseg].t_ms * 1000u);
+  } else {
+    traj_s_scale(t.wp[nseg + 1].t_ms * 1000u - t.wp[nseg].t_ms * 1000u, &c->ahead_inv_q, &c->ahead_inv_shift);
   }
   c->ahead_step = (uint8_t)(step + 1);
 }
@@ -258,14 +276,12 @@ void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out
     for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) out[ch] = last.goal[ch];
     return;
   }
-  if (!c->ready || t_us < c->t0_us || t_us >= c->t1_us || c->seg + 1 >= t.count) {
-    enter_segment(t, c, find_segment(t, t_us, c->ready ? c->seg : 0));
-  } else {
-    look_ahead(t, c);  // not on an entry cycle: that one has paid enough
-  }
-  const float s = (float)(t_us - c->t0_us) * c->inv_h_us;
-  int32_t sq;
-  const bool fixed = to_fixed(s, 29, &sq) && sq >= 0;  // s is in [0, 1]: always
+  const bool entry = !c->ready || t_us < c->t0_us || t_us >= c->t1_us || c->seg + 1 >= t.count;
+  if (entry) enter_segment(t, c, find_segment(t, t_us, c->ready ? c->seg : 0));
+  const uint32_t dt = t_us - c->t0_us;  // under the segment's length
+  const int32_t sq = (int32_t)(((uint64_t)dt * c->inv_q) >> c->inv_shift);
+  float s = 0.0f;  // the float s, only where a channel needs the float cubic
+  bool s_known = false;
   PERSEUS_UNROLL_CHANNELS
   for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
     if (c->flat & (1u << ch)) {
@@ -273,13 +289,42 @@ void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out
       continue;
     }
     int32_t r;
-    if (!fixed || (c->float_only & (1u << ch)) || !fixed_goal(c, ch, sq, &r)) {
+    if ((c->float_only & (1u << ch)) || !fixed_goal(c, ch, sq, &r)) {
+      if (!s_known) {
+        s = (float)dt * c->inv_h_us;
+        s_known = true;
+      }
       const float v = c->base[ch] + s * (c->c1[ch] + s * (c->c2[ch] + s * c->c3[ch]));
       r = (int32_t)(v + 0.5f);  // round to nearest
     }
     // The clamp absorbs float error so no goal leaves the segment's span.
     out[ch] = r < (int32_t)c->lo[ch] ? c->lo[ch] : (r > (int32_t)c->hi[ch] ? c->hi[ch] : (uint16_t)r);
   }
+  // A step of the next segment's work, unless this cycle has paid enough
+  // already: it entered a segment, or a channel took the float cubic.
+  if (!entry && !s_known) look_ahead(t, c);
+}
+
+// inv_q = floor(2^(31 + b) / h) with b = floor(log2 h), as floor(2^62 / d)
+// for d = h shifted up to 32 bits: bit by bit, in 32-bit arithmetic (the
+// 64-bit division of the C library is several times slower on the M3).
+void traj_s_scale(uint32_t h_us, uint32_t* inv_q, uint8_t* shift) {
+  if (h_us == 0) h_us = 1;
+  const uint8_t b = (uint8_t)(31 - __builtin_clz(h_us));
+  const uint32_t d = h_us << (31 - b);  // top bit set
+  uint32_t r = 1u << 30;                // 2^62 / 2^32: under d, no quotient bit yet
+  uint32_t q = 0;
+  for (int i = 0; i < 32; ++i) {
+    const bool carry = (r >> 31) != 0;  // 2r >= 2^32 > d
+    r <<= 1;
+    q <<= 1;
+    if (carry || r >= d) {
+      r -= d;
+      q |= 1u;
+    }
+  }
+  *shift = (uint8_t)(b + 2);
+  *inv_q = q;
 }
 
 uint32_t traj_duration_ms(const Trajectory& t) {

@@ -16,8 +16,9 @@
 
 // Where the executor is in a trajectory, with the current segment's cubic
 // coefficients cached: C(s) = base + s (c1 + s (c2 + s c3)), s in [0, 1].
-// Look-ahead steps: a tangent, a cubic and its fixed-point form per channel, then 1/h.
-const uint8_t TRAJ_AHEAD_STEPS = 3 * PERSEUS_CHANNELS + 1;
+// Look-ahead steps: a tangent, a cubic and its fixed-point form per channel,
+// then 1/h as a float and as the fixed-point scale of s.
+const uint8_t TRAJ_AHEAD_STEPS = 3 * PERSEUS_CHANNELS + 2;
 
 struct TrajCursor {
   uint16_t seg;                       // current segment: waypoints seg .. seg+1
@@ -25,6 +26,8 @@ struct TrajCursor {
   uint32_t t0_us;                     // time of waypoint seg
   uint32_t t1_us;                     // time of waypoint seg+1
   float inv_h_us;                     // 1 / segment length in us
+  uint32_t inv_q;                     // s in Q29 = (t - t0) * inv_q >> inv_shift (traj_interp.cpp s_scale)
+  uint8_t inv_shift;
   float base[PERSEUS_CHANNELS];       // C_k
   float c1[PERSEUS_CHANNELS];         // h m_k
   float c2[PERSEUS_CHANNELS];         // 3 dC - 2 h m_k - h m_k+1
@@ -51,10 +54,18 @@ struct TrajCursor {
   float ahead_c2[PERSEUS_CHANNELS];
   float ahead_c3[PERSEUS_CHANNELS];
   float ahead_inv_h_us;               // the next segment's 1 / length in us
+  uint32_t ahead_inv_q;               // ... and its scale of s
+  uint8_t ahead_inv_shift;
   int32_t ahead_q[PERSEUS_CHANNELS][3];       // and its fixed-point form
   uint16_t ahead_margin[PERSEUS_CHANNELS];
   uint8_t ahead_float_only;
 };
+
+// The fixed-point scale of s on a segment h_us long: s in Q29 is
+// dt * inv_q >> shift for dt < h_us, with inv_q = floor(2^(29 + shift) / h_us)
+// and shift = floor(log2 h_us) + 2, so 2^30 <= inv_q <= 2^31 and that s is
+// under 1.5 Q29 units below dt 2^29 / h_us.
+void traj_s_scale(uint32_t h_us, uint32_t* inv_q, uint8_t* shift);
 
 // Forgets the cached segment; the next sample may be at any time.
 void traj_cursor_reset(TrajCursor* c);
