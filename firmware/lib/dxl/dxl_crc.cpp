@@ -3,10 +3,12 @@
 namespace dxl {
 
 // CRC-16 (poly 0x8005, not reflected) of each byte value shifted through the
-// top of the register: one look-up per byte. The 512 bytes of flash buy the
-// control cycle a third of its instructions (the 60 reply bytes of every
-// exchange are checked), measured with callgrind (docs/performance.md).
-static const uint16_t BYTE_TABLE[256] = {
+// top of the register: one look-up per byte, about 100 bytes every control
+// cycle. Kept in RAM (512 B, section .data, so the compiler cannot fold it
+// back into flash): from the Due's flash every look-up is a data read with 4
+// wait states, 340 of the worst cycle's cycles in the buffer model
+// (host_tools/m3_count.py, docs/performance.md).
+static uint16_t BYTE_TABLE[256] __attribute__((section(".data.dxl_crc_table"))) = {
     0x0000, 0x8005, 0x800F, 0x000A, 0x801B, 0x001E, 0x0014, 0x8011,
     0x8033, 0x0036, 0x003C, 0x8039, 0x0028, 0x802D, 0x8027, 0x0022,
     0x8063, 0x0066, 0x006C, 0x8069, 0x0078, 0x807D, 0x8077, 0x0072,
