@@ -303,7 +303,8 @@ TEST(LineAssembler, RemembersCrEnding) {
 // --- output buffer
 
 TEST(OutBuffer, WholeLinesOrNothing) {
-  OutBuffer o;
+  uint8_t mem[LINK_OUT_CAPACITY];
+  OutBuffer o(mem, sizeof mem);
   std::string text(100, 't');
   size_t n = 0;
   while (o.put_line("| ", text.c_str(), 0)) ++n;
@@ -315,13 +316,15 @@ TEST(OutBuffer, WholeLinesOrNothing) {
 }
 
 TEST(OutBuffer, KeepLeavesRoom) {
-  OutBuffer o;
+  uint8_t mem[LINK_OUT_CAPACITY];
+  OutBuffer o(mem, sizeof mem);
   EXPECT_FALSE(o.put_line("* ", "x", LINK_OUT_CAPACITY - 3));  // needs 4
   EXPECT_TRUE(o.put_line("* ", "x", LINK_OUT_CAPACITY - 4));
 }
 
 TEST(OutBuffer, ControlBytesCannotBreakFraming) {
-  OutBuffer o;
+  uint8_t mem[LINK_OUT_CAPACITY];
+  OutBuffer o(mem, sizeof mem);
   FakeStream s;
   o.put_line("| ", "a\nb\rc\x01", 0);
   o.drain(s);
@@ -329,7 +332,8 @@ TEST(OutBuffer, ControlBytesCannotBreakFraming) {
 }
 
 TEST(OutBuffer, LongTextCut) {
-  OutBuffer o;
+  uint8_t mem[LINK_OUT_CAPACITY];
+  OutBuffer o(mem, sizeof mem);
   FakeStream s;
   o.put_line("| ", std::string(500, 'z').c_str(), 0);
   o.drain(s);
@@ -337,8 +341,32 @@ TEST(OutBuffer, LongTextCut) {
   EXPECT_EQ(s.output.substr(s.output.size() - 4), "...\n");
 }
 
+// Storage of any size (the stop gate's is two lines): the same rules, and
+// none at all refuses every line instead of writing anywhere.
+TEST(OutBuffer, SmallStorageWrapsAndNoneRefuses) {
+  OutBuffer none;
+  EXPECT_EQ(0u, none.capacity());
+  EXPECT_FALSE(none.put_line("* ", "x", 0));
+  uint8_t mem[LINK_GATE_OUT_CAPACITY + 8];
+  mem[LINK_GATE_OUT_CAPACITY] = 0xEE;
+  OutBuffer o(mem, LINK_GATE_OUT_CAPACITY);
+  FakeStream s;
+  s.write_limit = 5;
+  std::string expect;
+  for (int round = 0; round < 40; ++round) {
+    std::string text = std::string(LINK_MAX_OUT_LINE - 4, (char)('a' + round % 26));
+    while (!o.put_line("| ", text.c_str(), 0)) o.drain(s);
+    expect += "| " + text + "\n";
+  }
+  s.write_limit = (size_t)-1;
+  o.drain(s);
+  EXPECT_EQ(s.output, expect);
+  EXPECT_EQ(0xEE, mem[LINK_GATE_OUT_CAPACITY]) << "nothing written past the storage";
+}
+
 TEST(OutBuffer, DrainsAsTheStreamAllowsAcrossTheWrap) {
-  OutBuffer o;
+  uint8_t mem[LINK_OUT_CAPACITY];
+  OutBuffer o(mem, sizeof mem);
   FakeStream s;
   s.write_limit = 7;
   std::string expect;

@@ -120,6 +120,12 @@
 // The stop gate: one extra connection taken when every session is in use.
 // It reads one line for at most this long: `stop` is acted on and answered,
 // anything else (or nothing) gets the busy line; then it is closed.
+// The gate's output: the one line it answers (`ok stopped...` or `error busy...`),
+// twice over for margin; a session's is LINK_OUT_CAPACITY.
+#ifndef LINK_GATE_OUT_CAPACITY
+#define LINK_GATE_OUT_CAPACITY (2 * (LINK_MAX_OUT_LINE + 16))
+#endif
+
 #ifndef LINK_GATE_MS
 #define LINK_GATE_MS 3000UL
 #endif

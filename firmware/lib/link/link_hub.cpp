@@ -79,14 +79,14 @@ LinkHub::LinkHub(CommandHandler& handler, UploadSink& sink, Entropy& entropy)
   memset(key_, 0, sizeof key_);
   upload_name_[0] = '\0';
   upload_err_[0] = '\0';
-  sessions_[CONSOLE].setup(CONSOLE, true, "console");
+  sessions_[CONSOLE].setup(CONSOLE, true, "console", out_store_[CONSOLE], sizeof out_store_[CONSOLE]);
   for (uint8_t i = 1; i < SESSIONS; ++i) {
     char label[9];
     TextBuf t(label, sizeof label);
     t.add("tcp").add_u32(i);
-    sessions_[i].setup(i, false, label);
+    sessions_[i].setup(i, false, label, out_store_[i], sizeof out_store_[i]);
   }
-  gate_.setup(SESSIONS, false, "gate");
+  gate_.setup(SESSIONS, false, "gate", gate_out_, sizeof gate_out_);
   gate_.gate_ = true;
 }
 

@@ -140,6 +140,8 @@ class LinkHub {
   Session sessions_[SESSIONS];
   HelpPager help_[SESSIONS];
   Session gate_;  // the stop gate, outside sessions_: it never runs another command
+  uint8_t out_store_[SESSIONS][LINK_OUT_CAPACITY];  // each session's output
+  uint8_t gate_out_[LINK_GATE_OUT_CAPACITY];        // the gate's: its one reply line
   bool full_seen_;        // free_tcp_slot found every session taken ...
   uint32_t full_since_;   // ... since then
   uint32_t now_;

@@ -12,7 +12,7 @@ size_t OutBuffer::line_size(const char* prefix, const char* text) {
 }
 
 void OutBuffer::push(uint8_t b) {
-  buf_[(head_ + count_) % LINK_OUT_CAPACITY] = b;
+  buf_[(head_ + count_) % cap_] = b;
   ++count_;
 }
 
@@ -40,11 +40,11 @@ size_t OutBuffer::drain(LinkStream& s) {
   size_t total = 0;
   // At most two pieces: up to the end of the array, then from its start.
   for (int piece = 0; piece < 2 && count_ > 0; ++piece) {
-    size_t run = LINK_OUT_CAPACITY - head_;
+    size_t run = cap_ - head_;
     if (run > count_) run = count_;
     size_t n = s.write(buf_ + head_, run);
     if (n > run) n = run;  // a misbehaving stream cannot make us skip bytes
-    head_ = (head_ + n) % LINK_OUT_CAPACITY;
+    head_ = (head_ + n) % cap_;
     count_ -= n;
     total += n;
     if (n < run) break;  // the stream is full for now

@@ -13,7 +13,15 @@ namespace hostlink {
 
 class OutBuffer {
  public:
-  OutBuffer() : taken_(0) { clear(); }
+  // No room until attach(): the hub gives each session storage sized to
+  // its use (a session LINK_OUT_CAPACITY, the stop gate its one reply).
+  OutBuffer() : buf_(nullptr), cap_(0), taken_(0) { clear(); }
+  OutBuffer(uint8_t* buf, size_t cap) : buf_(nullptr), cap_(0), taken_(0) { attach(buf, cap); }
+  void attach(uint8_t* buf, size_t cap) {
+    buf_ = buf;
+    cap_ = buf ? cap : 0;
+    clear();
+  }
 
   // Append prefix + text + LF if it all fits in the room left after keeping
   // `keep` bytes free; bytes that are not printable text become '?', so no
@@ -30,7 +38,8 @@ class OutBuffer {
   // Bytes the stream has taken since the buffer was made (wraps; for "has the reader moved").
   uint32_t taken() const { return taken_; }
   size_t used() const { return count_; }
-  size_t free_space() const { return LINK_OUT_CAPACITY - count_; }
+  size_t free_space() const { return cap_ - count_; }
+  size_t capacity() const { return cap_; }
   void clear() {
     head_ = 0;
     count_ = 0;
@@ -39,7 +48,8 @@ class OutBuffer {
  private:
   void push(uint8_t b);
 
-  uint8_t buf_[LINK_OUT_CAPACITY];
+  uint8_t* buf_;
+  size_t cap_;
   size_t head_;   // index of the oldest byte
   size_t count_;  // bytes waiting
   uint32_t taken_;

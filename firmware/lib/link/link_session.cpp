@@ -19,7 +19,8 @@ Session::Session() : id_(0), trusted_(false), stream_(nullptr), active_(false), 
   active_ = false;
 }
 
-void Session::setup(uint8_t id, bool trusted, const char* label) {
+void Session::setup(uint8_t id, bool trusted, const char* label, uint8_t* out, size_t out_cap) {
+  out_.attach(out, out_cap);
   id_ = id;
   trusted_ = trusted;
   TextBuf t(label_, sizeof label_);

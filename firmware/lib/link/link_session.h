@@ -87,7 +87,7 @@ class Session {
 
   enum class Mode : uint8_t { LINE, UPLOAD };
 
-  void setup(uint8_t id, bool trusted, const char* label);
+  void setup(uint8_t id, bool trusted, const char* label, uint8_t* out, size_t out_cap);
   void begin(uint32_t now);  // a peer connected: fresh state
   bool final_line(const char* prefix, const char* kind, const char* text);
   void page();
