@@ -10,8 +10,14 @@
 #define PERSEUS_GRIPPER_CHANNEL 3
 // Before a per-channel loop of the control cycle: unrolled, no loop branch
 // per channel (each taken branch costs up to 7 cycles from the Due's flash).
+// GCC has the pragma from version 8; older ones (PlatformIO's 7.2.1, the
+// Arduino IDE's 4.8.3) would warn about it, so it is left out there.
 #define PERSEUS_PRAGMA_(x) _Pragma(#x)
+#if defined(__clang__) || (defined(__GNUC__) && __GNUC__ >= 8)
 #define PERSEUS_UNROLL_(n) PERSEUS_PRAGMA_(GCC unroll n)
+#else
+#define PERSEUS_UNROLL_(n)
+#endif
 #define PERSEUS_UNROLL_CHANNELS PERSEUS_UNROLL_(PERSEUS_CHANNELS)
 #define PERSEUS_UNROLL_JOINTS PERSEUS_UNROLL_(PERSEUS_JOINTS)
 #define PERSEUS_DEFAULT_IDS {1, 2, 3, 4}
