@@ -407,6 +407,16 @@ def wait_record(chain, predicate, timeout, what):
         time.sleep(0.05)  # polling interval of a bounded wait, not a timing assumption
 
 
+def record_after(chain, t, timeout=10.0):
+    """The emulator's record once it holds bus traffic from after test-clock
+    time t: then every byte the firmware wrote before t has been taken in
+    (the emulator records in order). A run's end line reaches the test over
+    another channel than the bus, so the record read at once may still miss
+    the last goal write (seen on a loaded machine)."""
+    return wait_record(chain, lambda rec: rec.instructions and rec.instructions[-1]["t"] > t + 0.05, timeout,
+                       "bus traffic after the run's end")
+
+
 def put_raw(link, name, data, crc=None, size=None):
     """`put NAME SIZE CRC32` then data as given (crc/size may lie); the final
     reply or the LinkError it ended in."""

@@ -11,6 +11,7 @@ How the record is read (all times on the shared CLOCK_MONOTONIC, seconds):
   (perseus.trajectory.commanded: PCHIP, rounded), on a 1 ms grid.
 """
 
+import time
 import numpy as np
 import pytest
 
@@ -63,10 +64,11 @@ def test_smooth_push_moves_without_rest_on_time_and_as_logged(loop_rig, push, tm
     data, traj = push
     r, link = _rig_with_push(loop_rig, data)
     res = lu.run_until_end(link, PUSH, "smooth", timeout=60)
+    t_end = time.monotonic()
     assert res.outcome == "finished", res.end
     f = res.end_fields
     assert f["waypoints"] == "%d/%d" % (traj.n, traj.n), res.end
-    rec = r.chain.record
+    rec = lu.record_after(r.chain, t_end)
     goals = lu.sync_goals(rec, res.t_cmd)
     t_leave, t_reach = _measured_leave_reach(goals, traj)
     leave_ms, reach_ms = _planned_leave_reach(traj)
@@ -177,9 +179,10 @@ def test_step_push_stops_at_every_waypoint(loop_rig, push):  # noqa: F811
     data, traj = push
     r, link = _rig_with_push(loop_rig, data)
     res = lu.run_until_end(link, PUSH, "step", timeout=90)
+    t_end = time.monotonic()
     assert res.outcome == "finished", res.end
     assert res.end_fields["waypoints"] == "%d/%d" % (traj.n, traj.n), res.end
-    rec = r.chain.record
+    rec = lu.record_after(r.chain, t_end)
     goals = lu.sync_goals(rec, res.t_cmd)
     bus_wp = [tuple(lu.to_bus(c)[i] for i in lu.IDS) for c in traj.counts]
 

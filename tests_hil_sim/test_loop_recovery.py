@@ -90,7 +90,7 @@ def test_missing_servo_added_factory_new_is_configured_before_anything_moves(tmp
         for cmd in ("torque on", "run PUSH"):
             line = _refusal(link, cmd)
             assert "not online" in line and "reboot" in line, (cmd, line)
-        rec = r.chain.record
+        rec = lu.record_after(r.chain, time.monotonic())  # whatever the refusals might have sent is in
         moved = [i for i in rec.instructions if i["t"] >= t_refused and i["address"] in (lu.TORQUE_ENABLE,
                  lu.GOAL_POSITION) and i["instruction"] in ("write", "sync_write")]
         assert not moved, "refused, yet sent %s" % moved[:3]
@@ -169,8 +169,7 @@ def test_blocked_joint_is_stopped_by_the_stall_check(loop_rig):  # noqa: F811
     report = [e for e in res.events if e.startswith("run report")]
     assert report and int(lu.fields(report[0])["detail"]) >= STALL_CURRENT * 269 // 100, report
 
-    time.sleep(0.3)
-    rec = r.chain.record
+    rec = lu.record_after(r.chain, time.monotonic())
     goals = lu.sync_goals(rec, res.t_cmd)
     assert goals, "no goal written"
     t_first, t_hold = goals[0][0], goals[-1][0]
