@@ -3,6 +3,7 @@
 
 #include <string.h>
 
+#include "le_bytes.h"
 #include "link_text.h"
 
 using hostlink::TextBuf;
@@ -170,15 +171,12 @@ const Step kScan[] = {
 // bytes per reply than the position alone: +24 bytes, +240 us a cycle at 1 Mbps).
 const uint16_t kFeedbackFirst = 126;
 const uint16_t kFeedbackLen = 10;
-// Where Present Current (126) and Present Position (132) sit in the block
-// (Chain.FeedbackOffsetsAreTheControlTables checks them against dxl_table).
+// Where Present Current (126, 2 bytes) and Present Position (132, 4) sit in
+// the block: as constants, so the cycle reads them without a look-up
+// (Exchange.PresentCurrentAndPositionComeOutOfTheBlock holds them to the table).
 const uint8_t kCurrentAt = 0;
 const uint8_t kPositionAt = 6;
 
-uint32_t le32(const uint8_t* p) {
-  return static_cast<uint32_t>(p[0]) | static_cast<uint32_t>(p[1]) << 8 | static_cast<uint32_t>(p[2]) << 16 |
-         static_cast<uint32_t>(p[3]) << 24;
-}
 
 const uint32_t kScanBauds[] = {9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000, 4500000};
 const uint8_t kScanBaudCount = sizeof kScanBauds / sizeof kScanBauds[0];
@@ -408,45 +406,35 @@ void Chain::take_positions(uint32_t now_us) {
   uint8_t n = master_.reply_count();
   for (uint8_t i = 0; i < n && i < PERSEUS_CHANNELS; ++i) {
     const dxl::Reply& r = master_.reply(i);
-    if (r.status == dxl::REPLY_OK && r.len >= kFeedbackLen && (miss_units_[i] | corrupt_units_[i]) == 0) {
-      // the usual case, healthy before and now: what the switch below would do
-      present_[i] = to_file(i, static_cast<int32_t>(le32(r.data + kPositionAt)));
-      current_[i] = static_cast<int16_t>(r.data[kCurrentAt] | r.data[kCurrentAt + 1] << 8);
+    if (r.status == dxl::REPLY_OK && r.len >= kFeedbackLen) {
+      // Present Position and Present Current, read in place: every cycle, every actuator
+      present_[i] = to_file(i, static_cast<int32_t>(le_get_u32(r.data + kPositionAt)));
+      current_[i] = static_cast<int16_t>(le_get_u16(r.data + kCurrentAt));
       seen_[i] = true;
       read_ok_[i] = true;
       error_[i] = r.error;
-      misses_[i] = 0;
-      corrupt_[i] = 0;
-      silent_[i] = false;
-      continue;
-    }
-    read_ok_[i] = false;
-    switch (r.status) {
-      case dxl::REPLY_OK:
-        if (r.len < kFeedbackLen) {  // cannot happen: an OK reply has the length asked for
+      if ((miss_units_[i] | corrupt_units_[i]) == 0) {  // healthy before and now: nothing to count
+        misses_[i] = 0;
+        corrupt_[i] = 0;
+        silent_[i] = false;
+        continue;
+      }
+      leak(&miss_units_[i]);
+      leak(&corrupt_units_[i]);
+    } else {
+      read_ok_[i] = false;
+      switch (r.status) {
+        case dxl::REPLY_TIMEOUT:
+          if (miss_units_[i] < 500) miss_units_[i] = static_cast<uint16_t>(miss_units_[i] + 2);
+          break;
+        case dxl::REPLY_SERVO_ERROR:
+          error_[i] = r.error;
+          leak(&miss_units_[i]);
+          break;
+        default:  // corrupt, malformed, or (cannot happen) an OK reply shorter than asked
           if (corrupt_units_[i] < 500) corrupt_units_[i] = static_cast<uint16_t>(corrupt_units_[i] + 2);
           break;
-        }
-        // Present Position (4 bytes) and Present Current (2, signed), read in
-        // place: every cycle, for every actuator
-        present_[i] = to_file(i, static_cast<int32_t>(le32(r.data + kPositionAt)));
-        current_[i] = static_cast<int16_t>(r.data[kCurrentAt] | r.data[kCurrentAt + 1] << 8);
-        seen_[i] = true;
-        read_ok_[i] = true;
-        leak(&miss_units_[i]);
-        leak(&corrupt_units_[i]);
-        error_[i] = r.error;
-        break;
-      case dxl::REPLY_TIMEOUT:
-        if (miss_units_[i] < 500) miss_units_[i] = static_cast<uint16_t>(miss_units_[i] + 2);
-        break;
-      case dxl::REPLY_SERVO_ERROR:
-        error_[i] = r.error;
-        leak(&miss_units_[i]);
-        break;
-      default:
-        if (corrupt_units_[i] < 500) corrupt_units_[i] = static_cast<uint16_t>(corrupt_units_[i] + 2);
-        break;
+      }
     }
     // Reported as counts of bad replies: consecutive ones count fully; a good
     // reply takes back only half of one, so an actuator that fails every

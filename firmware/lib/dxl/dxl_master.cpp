@@ -600,12 +600,17 @@ bool Master::start_sync_read(const Entry& e, const uint8_t* ids, uint8_t n) {
   return start_sync_read(e.address, e.size, ids, n);
 }
 
+// The first n IDs of a and b are the same.
+static bool same_ids(const uint8_t* a, const uint8_t* b, uint8_t n) {
+  for (uint8_t i = 0; i < n; ++i)
+    if (a[i] != b[i]) return false;
+  return true;
+}
+
 // The request kept from the last read has these arguments (its ID list was checked then).
 bool Master::cached_request(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n) const {
   if (req_size_ == 0 || !ids || req_inst_ != inst || req_addr_ != addr || req_len_ != len || req_n_ != n) return false;
-  for (uint8_t i = 0; i < n; ++i)
-    if (req_ids_[i] != ids[i]) return false;
-  return true;
+  return same_ids(req_ids_, ids, n);
 }
 
 // Send a (Fast) Sync Read request: the kept bytes, or encoded and kept.
@@ -673,8 +678,8 @@ bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t*
                               uint8_t n) {
   if (!precheck()) return false;
   if (!e.writable) return refuse(ERR_READ_ONLY);
-  bool same = ids && wr_n_ != 0 && n == wr_n_ && e.address == wr_addr_ && e.size == wr_size_;
-  for (uint8_t i = 0; same && i < n; ++i) same = ids[i] == wr_ids_[i];
+  const bool same =
+      ids && wr_n_ != 0 && n == wr_n_ && e.address == wr_addr_ && e.size == wr_size_ && same_ids(wr_ids_, ids, n);
   MasterError err = same ? ERR_NONE : check_id_list(ids, n, 0xFF);
   if (err != ERR_NONE) return refuse(err);
   if (!values) return refuse(ERR_BAD_ARGUMENT);

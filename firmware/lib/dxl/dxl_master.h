@@ -200,7 +200,7 @@ class Master {
   uint8_t req_[32];
   uint8_t req_size_;  // 0: none kept
   // The typed Sync Write of the last cycle: its ID list (checked then) and
-  // the CRC of its header, the same every cycle while the list and entry are
+  // the CRC of its header, which stays the same while the list and entry do
   uint8_t wr_ids_[MAX_REPLIES];
   uint8_t wr_n_;       // 0: none kept
   uint16_t wr_addr_;

@@ -4,6 +4,7 @@
 
 #include <string.h>
 #include "crypto_crc32.h"
+#include "le_bytes.h"
 #include "store_name.h"
 #include "text_buf.h"
 
@@ -11,32 +12,19 @@ static const uint8_t kHeaderMagic[4] = {'P', 'T', 'H', '2'};
 static const uint8_t kCommitMagic[4] = {'P', 'T', 'C', '2'};
 static const uint8_t kLegacyMagic[4] = {'P', 'T', 'S', '1'};  // footer-only slots of older firmware
 
-// Little-endian field helpers for the records.
-static void put_u32(uint8_t* p, uint32_t v) {
-  p[0] = static_cast<uint8_t>(v);
-  p[1] = static_cast<uint8_t>(v >> 8);
-  p[2] = static_cast<uint8_t>(v >> 16);
-  p[3] = static_cast<uint8_t>(v >> 24);
-}
-
-static uint32_t get_u32(const uint8_t* p) {
-  return static_cast<uint32_t>(p[0]) | (static_cast<uint32_t>(p[1]) << 8) |
-         (static_cast<uint32_t>(p[2]) << 16) | (static_cast<uint32_t>(p[3]) << 24);
-}
-
 // A header or commit record: magic, sequence, content length, content CRC, own CRC.
 static void encode_record(uint8_t out[STORE_RECORD_BYTES], const uint8_t magic[4], uint32_t seq, uint32_t size,
                           uint32_t crc) {
   memcpy(out, magic, 4);
-  put_u32(out + 4, seq);
-  put_u32(out + 8, size);
-  put_u32(out + 12, crc);
-  put_u32(out + 16, crypto::crc32_update(0, out, 16));
+  le_put_u32(out + 4, seq);
+  le_put_u32(out + 8, size);
+  le_put_u32(out + 12, crc);
+  le_put_u32(out + 16, crypto::crc32_update(0, out, 16));
 }
 
 // True if raw is a record with this magic whose own CRC checks.
 static bool record_valid(const uint8_t raw[STORE_RECORD_BYTES], const uint8_t magic[4]) {
-  return memcmp(raw, magic, 4) == 0 && get_u32(raw + 16) == crypto::crc32_update(0, raw, 16);
+  return memcmp(raw, magic, 4) == 0 && le_get_u32(raw + 16) == crypto::crc32_update(0, raw, 16);
 }
 
 // "TRAJ/NAME.Tn"
@@ -129,19 +117,19 @@ bool TrajStore::read_slot(const char* path, Footer* f) {
   if (sz >= STORE_RECORD_BYTES && read_record(*fs_, h, 0, head)) {
     uint32_t end = static_cast<uint32_t>(sz) - STORE_RECORD_BYTES;
     if (memcmp(head, kHeaderMagic, 4) == 0) {
-      uint32_t size = get_u32(head + 8);
+      uint32_t size = le_get_u32(head + 8);
       ok = record_valid(head, kHeaderMagic) && size <= PERSEUS_STORE_MAX_BYTES &&
            static_cast<uint32_t>(sz) == 2u * STORE_RECORD_BYTES + size && read_record(*fs_, h, end, tail) &&
            record_valid(tail, kCommitMagic) && memcmp(head + 4, tail + 4, 12) == 0;
       f->offset = STORE_RECORD_BYTES;
     } else {
-      ok = read_record(*fs_, h, end, tail) && record_valid(tail, kLegacyMagic) && get_u32(tail + 8) == end;
+      ok = read_record(*fs_, h, end, tail) && record_valid(tail, kLegacyMagic) && le_get_u32(tail + 8) == end;
       memcpy(head, tail, sizeof head);
       f->offset = 0;
     }
-    f->seq = get_u32(head + 4);
-    f->size = get_u32(head + 8);
-    f->crc32 = get_u32(head + 12);
+    f->seq = le_get_u32(head + 4);
+    f->size = le_get_u32(head + 8);
+    f->crc32 = le_get_u32(head + 12);
   }
   fs_->close(h);
   return ok;

@@ -120,7 +120,7 @@ bool to_fixed(float x, int shift, int32_t* out) {
 //   roundings of 2^-24), which moves the float cubic by at most
 //   |dC/ds| 2^-22 <= 3 Mc 2^-22 counts = 3 Mc / 1024 units, Mc = |c1| + |c2| + |c3|;
 // - the fixed one truncates three coefficients and three products (each
-//   under one unit) and its s is under 1.5 Q29 units from dt / h (s_scale),
+//   under one unit) and its s is under 1.5 Q29 units from dt / h (traj_s_scale),
 //   times |dC/ds| <= 3 Mc: under 5 units while Mc < 2^17 counts: under 11 units.
 // margin is their sum and 6 more.
 bool fix_cubic(const Cubic& cu, uint16_t start, int32_t q[3], uint16_t* margin) {
@@ -137,8 +137,6 @@ bool fix_cubic(const Cubic& cu, uint16_t start, int32_t q[3], uint16_t* margin) 
   *margin = (uint16_t)(m > 0xFFFF ? 0xFFFF : m);
   return true;
 }
-
-
 
 // The goal of channel ch at sq (s in Q29), rounded as
 // (int32_t)(v + 0.5f) of the float cubic would, or false when the fixed
