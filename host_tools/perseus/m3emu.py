@@ -229,7 +229,7 @@ REGS = {"r%d" % i: i for i in range(16)}
 REGS.update({"sb": 9, "sl": 10, "fp": 11, "ip": 12, "sp": 13, "lr": 14, "pc": 15})
 COND_CODE = {"eq": 0, "ne": 1, "cs": 2, "hs": 2, "cc": 3, "lo": 3, "mi": 4, "pl": 5, "vs": 6, "vc": 7, "hi": 8,
              "ls": 9, "ge": 10, "lt": 11, "gt": 12, "le": 13, "al": 14}
-LD_NONE, LD_ABS, LD_REG = 0, 1, 2
+LD_ABS, LD_REG = 1, 2  # a descriptor of 0: no read to count
 NO_REG = 15     # as an index register: none (pc is never one)
 _MEM_OPS = re.compile(r"\[(\w+)(?:,\s*#(-?\d+))?(?:,\s*(\w+)(?:,\s*lsl\s*#(\d+))?)?\](!?)(?:,\s*#(-?\d+))?")
 
@@ -511,10 +511,9 @@ class Bench(object):
                            ctypes.addressof(t_ld), ctypes.addressof(t_ld_imm))
         self._hooks = []
         # no UC_HOOK_MEM_READ: unicorn 2.1's memory hooks break Thumb IT blocks (see load_address)
-        hooks = [(uc.UC_HOOK_BLOCK, lib.m3_on_block, 1, 0)]
-        if count:
-            hooks.append((uc.UC_HOOK_CODE, lib.m3_on_code, FLASH_BASE, FLASH_BASE + FLASH_SIZE - 1))
-        for kind, fn, begin, end in (hooks if count else []):
+        hooks = [(uc.UC_HOOK_BLOCK, lib.m3_on_block, 1, 0),
+                 (uc.UC_HOOK_CODE, lib.m3_on_code, FLASH_BASE, FLASH_BASE + FLASH_SIZE - 1)] if count else []
+        for kind, fn, begin, end in hooks:
             h = ctypes.c_size_t()
             err = ucpy.uclib.uc_hook_add(mu._uch, ctypes.byref(h), kind, ctypes.cast(fn, ctypes.c_void_p),
                                          None, ctypes.c_uint64(begin), ctypes.c_uint64(end))
