@@ -1,5 +1,7 @@
 // PCHIP interpolation: the doc's formulas, checked by hand and by property.
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <math.h>
 #include <string.h>
 #include "traj_interp.h"
@@ -262,7 +264,6 @@ TEST(Interp, LookAheadGivesTheGoalsOfAnEntryComputedAtOnce) {
         ASSERT_EQ(run.float_only, fresh.float_only) << us;
         if (run.flat & (1u << ch)) continue;
         for (int i = 0; i < 3; ++i) ASSERT_EQ(run.q[ch][i], fresh.q[ch][i]) << us;
-        ASSERT_EQ(run.margin[ch], fresh.margin[ch]) << us;
       }
   }
   EXPECT_GT(full_ahead, 100u);  // the long segments did finish their look-ahead
@@ -270,36 +271,58 @@ TEST(Interp, LookAheadGivesTheGoalsOfAnEntryComputedAtOnce) {
 
 namespace {
 
-// The goal as the float cubic rounds it: the doc's formula, the float way,
-// from the segment's own cubic (traj_segment_cubic) and the cursor's s.
-uint16_t float_goal(const Trajectory& t, uint32_t us, uint8_t ch) {
+// The segment's cubic (traj_segment_cubic: the float coefficients) evaluated
+// exactly, in double, at the cursor's s: the value the goal rounds.
+double exact_value(const Trajectory& t, uint32_t us, uint8_t ch, uint16_t* lo, uint16_t* hi) {
   const Waypoint& last = t.wp[t.count - 1];
-  if ((uint64_t)last.t_ms * 1000u <= us) return last.goal[ch];
+  if ((uint64_t)last.t_ms * 1000u <= us) {
+    *lo = *hi = last.goal[ch];
+    return last.goal[ch];
+  }
   uint16_t seg = 0;
   while (seg + 2 < t.count && (uint64_t)t.wp[seg + 1].t_ms * 1000u <= us) ++seg;
   float k[4];
   traj_segment_cubic(t, seg, ch, k);
   const uint32_t t0 = t.wp[seg].t_ms * 1000u, t1 = t.wp[seg + 1].t_ms * 1000u;
-  const float inv_h = 1.0f / (float)(t1 - t0);
-  const float s = (float)(us - t0) * inv_h;
-  const float v = k[0] + s * (k[1] + s * (k[2] + s * k[3]));
-  const int32_t r = (int32_t)(v + 0.5f);
+  const double s = (double)(us - t0) / (double)(t1 - t0);
   const uint16_t a = t.wp[seg].goal[ch], b = t.wp[seg + 1].goal[ch];
-  const uint16_t lo = a < b ? a : b, hi = a < b ? b : a;
-  return r < lo ? lo : (r > hi ? hi : (uint16_t)r);
+  *lo = a < b ? a : b;
+  *hi = a < b ? b : a;
+  return (double)k[0] + s * ((double)k[1] + s * ((double)k[2] + s * (double)k[3]));
+}
+
+// The goal is that value rounded to nearest and clamped to the segment's
+// span, wherever the value is further than the fixed-point error (6 Q12
+// units, traj_interp.cpp fix_cubic) from a half count; nearer, either
+// neighbour. Returns whether the sample was that near.
+bool expect_rounded(const Trajectory& t, uint32_t us, uint8_t ch, uint16_t got, const char* where) {
+  uint16_t lo, hi;
+  const double v = exact_value(t, us, ch, &lo, &hi);
+  const double f = v + 0.5 - std::floor(v + 0.5);  // 0 or 1: v sits on a half count
+  const bool near = f < 6.0 / 4096 || f > 1 - 6.0 / 4096;
+  auto clamp = [lo, hi](double x) { return x < lo ? lo : (x > hi ? hi : (uint16_t)x); };
+  const uint16_t want = clamp(std::floor(v + 0.5));
+  if (!near) {
+    EXPECT_EQ(got, want) << where << " us " << us << " ch " << int(ch) << " value " << v;
+    return false;
+  }
+  const uint16_t other = clamp(f < 0.5 ? std::floor(v + 0.5) - 1 : std::floor(v + 0.5) + 1);
+  EXPECT_TRUE(got == want || got == other) << where << " us " << us << " ch " << int(ch) << " value " << v;
+  return true;
 }
 
 }  // namespace
 
-// The cubic is evaluated in fixed point unless that lands too close to a
-// rounding boundary: the goals must be the float evaluation's, every one,
-// on smooth swings, full-range jumps in a few ms, long segments and holds.
-TEST(Interp, FixedPointGoalsAreTheFloatOnes) {
+// The cubic is evaluated in fixed point: the goals are the curve's value
+// rounded to nearest (within the fixed-point error), on smooth swings,
+// full-range jumps in a few ms, long segments and holds.
+TEST(Interp, GoalsAreTheCurveRoundedToNearest) {
   uint32_t seed = 12345;
   auto rnd = [&seed](uint32_t n) {
     seed = seed * 1103515245u + 12345u;
     return (seed >> 8) % n;
   };
+  uint32_t samples = 0, near = 0;
   for (int trial = 0; trial < 12; ++trial) {
     traj_clear(&g_t);
     uint32_t t_ms = 0;
@@ -322,15 +345,21 @@ TEST(Interp, FixedPointGoalsAreTheFloatOnes) {
     for (uint32_t us = 0; us <= end_us + 1000; us += (trial & 1) ? 1000u : 997u + rnd(7)) {
       uint16_t out[PERSEUS_CHANNELS];
       traj_sample(g_t, &c, us, out);
-      for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch)
-        ASSERT_EQ(out[ch], float_goal(g_t, us, ch)) << "trial " << trial << " us " << us << " ch " << int(ch);
+      ASSERT_EQ(c.float_only, 0) << "a checked trajectory never needs the float cubic";
+      for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
+        near += expect_rounded(g_t, us, ch, out[ch], "random") ? 1 : 0;
+        ++samples;
+      }
+      if (::testing::Test::HasFailure()) return;
     }
   }
+  EXPECT_GT(samples, 1000000u);
+  EXPECT_LT(near, samples / 100);  // the ambiguous band is narrow
 }
 
-// Densely sampled: about one sample in 4000 lands within a few 1/4096 count
-// of a rounding boundary, where fixed point alone would round differently.
-TEST(Interp, FixedPointGoalsAreTheFloatOnesNearRoundingBoundaries) {
+// Densely sampled, so many samples land within a few 1/4096 count of a
+// half count: far from one the goal is exact, near one a neighbour.
+TEST(Interp, GoalsNearAHalfCountAreANeighbour) {
   traj_clear(&g_t);
   traj_add(&g_t, 0, 2000, 2000, 2000, 1);
   traj_add(&g_t, 333, 2777, 1000, 2100, 100);
@@ -338,12 +367,34 @@ TEST(Interp, FixedPointGoalsAreTheFloatOnesNearRoundingBoundaries) {
   traj_add(&g_t, 1777, 3900, 100, 4000, 4000);
   TrajCursor c;
   traj_cursor_reset(&c);
+  uint32_t near = 0;
   for (uint32_t us = 0; us < 1777000; us += 3) {
     uint16_t out[PERSEUS_CHANNELS];
     traj_sample(g_t, &c, us, out);
-    for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch)
-      ASSERT_EQ(out[ch], float_goal(g_t, us, ch)) << "us " << us << " ch " << int(ch);
+    for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) near += expect_rounded(g_t, us, ch, out[ch], "dense") ? 1 : 0;
+    if (::testing::Test::HasFailure()) return;
   }
+  EXPECT_GT(near, 1000u);  // the near band was exercised
+}
+
+// A cubic too large for fixed point (no checked trajectory has one: a
+// hand-built cursor stands in) takes the float cubic and still clamps.
+TEST(Interp, FloatOnlyChannelTakesTheFloatCubic) {
+  traj_clear(&g_t);
+  traj_add(&g_t, 0, 1000, 1000, 1000, 1000);
+  traj_add(&g_t, 100, 3000, 1000, 1000, 1000);
+  traj_add(&g_t, 200, 3000, 1000, 1000, 1000);
+  TrajCursor c;
+  traj_cursor_reset(&c);
+  uint16_t out[PERSEUS_CHANNELS];
+  traj_sample(g_t, &c, 0, out);
+  c.float_only = 1;          // channel 0: as if its coefficients had not fitted
+  c.q[0][0] = c.q[0][1] = c.q[0][2] = 0;  // the fixed path would hold 1000
+  traj_sample(g_t, &c, 50000, out);
+  uint16_t lo, hi;
+  const double v = exact_value(g_t, 50000, 0, &lo, &hi);
+  EXPECT_NEAR(out[0], v, 0.5 + 1e-3);
+  EXPECT_GT(out[0], 1500);
 }
 
 // The scale of s is the exact floor(2^(29 + shift) / h) for every length a

@@ -86,7 +86,7 @@ uint16_t find_segment(const Trajectory& t, uint32_t t_us, uint16_t from) {
   return lo;
 }
 
-// x * 2^shift truncated toward zero, from the float's bits (no soft-float
+// x * 2^shift rounded to nearest (halves away from zero), from the float's bits (no soft-float
 // call); false for infinities, NaN and results of 2^30 or more.
 bool to_fixed(float x, int shift, int32_t* out) {
   uint32_t b;
@@ -104,63 +104,51 @@ bool to_fixed(float x, int shift, int32_t* out) {
     if (sh > 6) return false;  // m 2^sh >= 2^30
     v = m << sh;
   } else {
-    v = sh <= -32 ? 0u : m >> -sh;
+    v = sh < -24 ? 0u : (m + (1u << (-sh - 1))) >> -sh;  // m < 2^24: below half a unit
   }
   *out = (b >> 31) ? -(int32_t)v : (int32_t)v;
   return true;
 }
 
-// The fixed-point form q of cubic cu (whose base is the count start) and its
-// margin; false: the float evaluation only.
-// Error budget in Q12 units (1/4096 count), against the float evaluation:
-// - the float Horner scheme and its + 0.5 make 7 roundings, each at most
-//   2^-24 of a value no larger than M = |base| + |c1| + |c2| + |c3| (s <= 1),
-//   so under 8 (M + 1) 2^-24 counts = (M + 1) / 512 units;
-// - the float s = fl(dt) * fl(1 / fl(h)) is within 2^-22 of dt / h (four
-//   roundings of 2^-24), which moves the float cubic by at most
-//   |dC/ds| 2^-22 <= 3 Mc 2^-22 counts = 3 Mc / 1024 units, Mc = |c1| + |c2| + |c3|;
-// - the fixed one truncates three coefficients and three products (each
-//   under one unit) and its s is under 1.5 Q29 units from dt / h (traj_s_scale),
-//   times |dC/ds| <= 3 Mc: under 5 units while Mc < 2^17 counts: under 11 units.
-// margin is their sum and 6 more.
-bool fix_cubic(const Cubic& cu, uint16_t start, int32_t q[3], uint16_t* margin) {
+// The fixed-point form q (Q12 counts) of cubic cu; false: the float
+// evaluation only (coefficients of 2^17 counts or more, which no checked
+// trajectory has: PCHIP keeps |h m| within 3 |dC|).
+// Error against the exact cubic of the float coefficients: the three
+// coefficients and three products are each rounded to the nearest Q12 unit
+// (half a unit each, s <= 1: under 3 units), and s is within one Q29 unit
+// of dt / h (traj_sample), times |dC/ds| <= 3 (|c1| + |c2| + |c3|): under 3
+// units while the coefficients stay under 2^17 counts. So the goal is that
+// cubic rounded to nearest wherever its value is more than 6/4096 count from
+// a half count, and one of the two counts either side of it nearer than
+// that; a value the arithmetic holds exactly (a half count at s = 1/4, say)
+// comes out exact. The float evaluation is no closer: its own rounding error
+// is as large, and the float coefficients carry theirs in either.
+bool fix_cubic(const Cubic& cu, int32_t q[3]) {
   const int32_t lim = (int32_t)1 << 29;  // |q| < 2^29: Horner's sums stay inside int32
   if (!to_fixed(cu.c1, 12, &q[0]) || !to_fixed(cu.c2, 12, &q[1]) || !to_fixed(cu.c3, 12, &q[2])) return false;
-  uint32_t mc = 0;
-  for (int i = 0; i < 3; ++i) {
+  for (int i = 0; i < 3; ++i)
     if (q[i] >= lim || -q[i] >= lim) return false;
-    mc += (uint32_t)(q[i] < 0 ? -q[i] : q[i]);
-  }
-  const uint32_t mq = ((uint32_t)start << 12) + mc;
-  // (M + 1) / 512 and 3 Mc / 1024 rounded up, the fixed error, spare
-  const uint32_t m = (mq >> 21) + 2 + 3 * (mc >> 22) + 3 + 11 + 6;
-  *margin = (uint16_t)(m > 0xFFFF ? 0xFFFF : m);
   return true;
 }
 
-// The goal of channel ch at sq (s in Q29), rounded as
-// (int32_t)(v + 0.5f) of the float cubic would, or false when the fixed
-// value lies within margin of a rounding boundary (then only the float
-// evaluation can tell). Goals at or below 0 clamp to lo either way.
-bool fixed_goal(const TrajCursor* c, uint8_t ch, int32_t sq, int32_t* r) {
+// a * sq in Q12, rounded to nearest (sq: s in Q29).
+int32_t mul_s(int32_t a, int32_t sq) { return (int32_t)(((int64_t)a * sq + (1 << 28)) >> 29); }
+
+// The goal of channel ch at sq (s in Q29), rounded to nearest, halves up.
+int32_t fixed_goal(const TrajCursor* c, uint8_t ch, int32_t sq) {
   int32_t a = c->q[ch][2];
-  a = c->q[ch][1] + (int32_t)(((int64_t)a * sq) >> 29);
-  a = c->q[ch][0] + (int32_t)(((int64_t)a * sq) >> 29);
-  const int32_t w = ((int32_t)c->start[ch] << 12) + (int32_t)(((int64_t)a * sq) >> 29) + 2048;
-  const int32_t f = w & 4095;
-  if (f < (int32_t)c->margin[ch] || f > 4096 - (int32_t)c->margin[ch]) return false;
-  *r = w >> 12;
-  return true;
+  a = c->q[ch][1] + mul_s(a, sq);
+  a = c->q[ch][0] + mul_s(a, sq);
+  return (((int32_t)c->start[ch] << 12) + mul_s(a, sq) + 2048) >> 12;
 }
 
 // Look-ahead steps for the next segment, one a cycle: a tangent per channel,
 // then its cubic per channel, then that cubic's fixed-point form per channel,
-// then 1/h. Small steps keep what any one cycle adds small (the worst
+// then the scale of s. Small steps keep what any one cycle adds small (the worst
 // cycle is what the CPU budget is judged on: docs/performance.md).
 const uint8_t AHEAD_CUBIC = PERSEUS_CHANNELS;
 const uint8_t AHEAD_FIXED = 2 * PERSEUS_CHANNELS;
-const uint8_t AHEAD_INV_H = 3 * PERSEUS_CHANNELS;
-const uint8_t AHEAD_INV_Q = AHEAD_INV_H + 1;
+const uint8_t AHEAD_INV_Q = 3 * PERSEUS_CHANNELS;
 static_assert(AHEAD_INV_Q + 1 == TRAJ_AHEAD_STEPS, "the header's count of look-ahead steps");
 
 // x == 0.0f (either zero) from its bits: no soft-float compare on the M3.
@@ -179,7 +167,6 @@ void enter_segment(const Trajectory& t, TrajCursor* c, uint16_t seg) {
   c->seg = seg;
   c->t0_us = t.wp[seg].t_ms * 1000u;
   c->t1_us = t.wp[seg + 1].t_ms * 1000u;
-  c->inv_h_us = done > AHEAD_INV_H ? c->ahead_inv_h_us : 1.0f / (float)(c->t1_us - c->t0_us);
   if (done > AHEAD_INV_Q) {
     c->inv_q = c->ahead_inv_q;
     c->inv_shift = c->ahead_inv_shift;
@@ -214,9 +201,8 @@ void enter_segment(const Trajectory& t, TrajCursor* c, uint16_t seg) {
       c->flat = (uint8_t)(c->flat | (1u << ch));
     } else if (done > AHEAD_FIXED + ch) {
       for (int i = 0; i < 3; ++i) c->q[ch][i] = c->ahead_q[ch][i];
-      c->margin[ch] = c->ahead_margin[ch];
       c->float_only = (uint8_t)(c->float_only | (c->ahead_float_only & (1u << ch)));
-    } else if (!fix_cubic(q, a, c->q[ch], &c->margin[ch])) {
+    } else if (!fix_cubic(q, c->q[ch])) {
       c->float_only = (uint8_t)(c->float_only | (1u << ch));
     }
   }
@@ -240,7 +226,7 @@ void look_ahead(const Trajectory& t, TrajCursor* c) {
     c->ahead_c1[ch] = q.c1;
     c->ahead_c2[ch] = q.c2;
     c->ahead_c3[ch] = q.c3;
-  } else if (step < AHEAD_INV_H) {
+  } else if (step < AHEAD_INV_Q) {
     const uint8_t ch = (uint8_t)(step - AHEAD_FIXED);
     Cubic q;
     q.base = c->ahead_base[ch];
@@ -248,10 +234,8 @@ void look_ahead(const Trajectory& t, TrajCursor* c) {
     q.c2 = c->ahead_c2[ch];
     q.c3 = c->ahead_c3[ch];
     if (ch == 0) c->ahead_float_only = 0;
-    if (!fix_cubic(q, t.wp[nseg].goal[ch], c->ahead_q[ch], &c->ahead_margin[ch]))
+    if (!fix_cubic(q, c->ahead_q[ch]))
       c->ahead_float_only = (uint8_t)(c->ahead_float_only | (1u << ch));
-  } else if (step == AHEAD_INV_H) {
-    c->ahead_inv_h_us = 1.0f / (float)(t.wp[nseg + 1].t_ms * 1000u - t.wp[nseg].t_ms * 1000u);
   } else {
     traj_s_scale(t.wp[nseg + 1].t_ms * 1000u - t.wp[nseg].t_ms * 1000u, &c->ahead_inv_q, &c->ahead_inv_shift);
   }
@@ -277,9 +261,9 @@ void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out
   const bool entry = !c->ready || t_us < c->t0_us || t_us >= c->t1_us || c->seg + 1 >= t.count;
   if (entry) enter_segment(t, c, find_segment(t, t_us, c->ready ? c->seg : 0));
   const uint32_t dt = t_us - c->t0_us;  // under the segment's length
-  const int32_t sq = (int32_t)(((uint64_t)dt * c->inv_q) >> c->inv_shift);
-  float s = 0.0f;  // the float s, only where a channel needs the float cubic
-  bool s_known = false;
+  // s in Q29, rounded to nearest: within one unit of dt 2^29 / h, and exact where that is whole
+  const int32_t sq = (int32_t)(((uint64_t)dt * c->inv_q + ((uint64_t)1 << (c->inv_shift - 1))) >> c->inv_shift);
+  bool slow = false;  // a channel took the float cubic (coefficients too large for fixed point)
   PERSEUS_UNROLL_CHANNELS
   for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
     if (c->flat & (1u << ch)) {
@@ -287,20 +271,20 @@ void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out
       continue;
     }
     int32_t r;
-    if ((c->float_only & (1u << ch)) || !fixed_goal(c, ch, sq, &r)) {
-      if (!s_known) {
-        s = (float)dt * c->inv_h_us;
-        s_known = true;
-      }
+    if (c->float_only & (1u << ch)) {
+      const float s = (float)dt / (float)(c->t1_us - c->t0_us);
       const float v = c->base[ch] + s * (c->c1[ch] + s * (c->c2[ch] + s * c->c3[ch]));
       r = (int32_t)(v + 0.5f);  // round to nearest
+      slow = true;
+    } else {
+      r = fixed_goal(c, ch, sq);
     }
-    // The clamp absorbs float error so no goal leaves the segment's span.
+    // The clamp absorbs arithmetic error so no goal leaves the segment's span.
     out[ch] = r < (int32_t)c->lo[ch] ? c->lo[ch] : (r > (int32_t)c->hi[ch] ? c->hi[ch] : (uint16_t)r);
   }
   // A step of the next segment's work, unless this cycle has paid enough
   // already: it entered a segment, or a channel took the float cubic.
-  if (!entry && !s_known) look_ahead(t, c);
+  if (!entry && !slow) look_ahead(t, c);
 }
 
 // inv_q = floor(2^(31 + b) / h) with b = floor(log2 h), as floor(2^62 / d)

@@ -17,15 +17,14 @@
 // Where the executor is in a trajectory, with the current segment's cubic
 // coefficients cached: C(s) = base + s (c1 + s (c2 + s c3)), s in [0, 1].
 // Look-ahead steps: a tangent, a cubic and its fixed-point form per channel,
-// then 1/h as a float and as the fixed-point scale of s.
-const uint8_t TRAJ_AHEAD_STEPS = 3 * PERSEUS_CHANNELS + 2;
+// then the fixed-point scale of s.
+const uint8_t TRAJ_AHEAD_STEPS = 3 * PERSEUS_CHANNELS + 1;
 
 struct TrajCursor {
   uint16_t seg;                       // current segment: waypoints seg .. seg+1
   bool ready;                         // coefficients below belong to seg
   uint32_t t0_us;                     // time of waypoint seg
   uint32_t t1_us;                     // time of waypoint seg+1
-  float inv_h_us;                     // 1 / segment length in us
   uint32_t inv_q;                     // s in Q29 = (t - t0) * inv_q >> inv_shift (traj_interp.cpp s_scale)
   uint8_t inv_shift;
   float base[PERSEUS_CHANNELS];       // C_k
@@ -36,28 +35,24 @@ struct TrajCursor {
   uint16_t hi[PERSEUS_CHANNELS];      // a goal never leaves [lo, hi]
   float m1[PERSEUS_CHANNELS];         // tangents at waypoint seg+1: the next segment's first
   uint8_t flat;                       // bit ch: the channel holds still on this segment
-  // The same cubic in fixed point (Q12 counts) for the common case: its
-  // goal is taken when it is further than margin from a rounding boundary,
-  // where it must round as the float one (traj_interp.cpp fixed_goal).
+  // The same cubic in fixed point (Q12 counts), which gives the goals
+  // (traj_interp.cpp fix_cubic says how close to C(t)).
   uint8_t float_only;                 // bit ch: coefficients too large for the fixed path
   int32_t q[PERSEUS_CHANNELS][3];     // c1, c2, c3 in Q12
-  uint16_t margin[PERSEUS_CHANNELS];  // Q12 units: more than float and fixed error together
   uint16_t start[PERSEUS_CHANNELS];   // base as a count (the goal at waypoint seg)
   // Look-ahead for segment seg+1, one step a cycle, valid when ahead_seg ==
   // seg+1; what a jump or a segment shorter than TRAJ_AHEAD_STEPS cycles
   // left undone is computed at entry.
   uint16_t ahead_seg;                 // the segment the look-ahead is for
-  uint8_t ahead_step;                 // steps done (tangents, cubics, fixed forms, 1/h)
+  uint8_t ahead_step;                 // steps done (tangents, cubics, fixed forms, scale of s)
   float ahead_m1[PERSEUS_CHANNELS];   // tangents at waypoint seg+2
   float ahead_base[PERSEUS_CHANNELS]; // the next segment's base, c1, c2, c3
   float ahead_c1[PERSEUS_CHANNELS];
   float ahead_c2[PERSEUS_CHANNELS];
   float ahead_c3[PERSEUS_CHANNELS];
-  float ahead_inv_h_us;               // the next segment's 1 / length in us
-  uint32_t ahead_inv_q;               // ... and its scale of s
+  uint32_t ahead_inv_q;               // the next segment's scale of s
   uint8_t ahead_inv_shift;
   int32_t ahead_q[PERSEUS_CHANNELS][3];       // and its fixed-point form
-  uint16_t ahead_margin[PERSEUS_CHANNELS];
   uint8_t ahead_float_only;
 };
 
