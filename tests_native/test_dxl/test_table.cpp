@@ -82,8 +82,12 @@ TEST(DxlTable, AllSortedNoOverlapAreasSplitAt64) {
     EXPECT_TRUE(e.size == 1 || e.size == 2 || e.size == 4);
     EXPECT_EQ(e.address < 64 ? dxl::EEPROM : dxl::RAM, e.area);
     EXPECT_LE(e.address + e.size, 148);
-    if (e.address < 64) EXPECT_LE(e.address + e.size, 64);  // no entry spans the areas
-    if (i > 0) EXPECT_GE(e.address, x::ALL[i - 1]->address + x::ALL[i - 1]->size);
+    if (e.address < 64) {
+      EXPECT_LE(e.address + e.size, 64);  // no entry spans the areas
+    }
+    if (i > 0) {
+      EXPECT_GE(e.address, x::ALL[i - 1]->address + x::ALL[i - 1]->size);
+    }
     ASSERT_NE(nullptr, e.name);
     EXPECT_EQ(&e, x::find_by_name(e.name));
     EXPECT_EQ(&e, x::find_by_address(e.address));

@@ -288,8 +288,6 @@ void Chain::configure(const ChainConfig& c) {
   online_ = false;
 }
 
-uint32_t Chain::baud() const { return port_.baud(); }
-
 uint16_t Chain::to_bus(uint8_t ch, int32_t file_count) const {
   int32_t v = file_count + (ch == PERSEUS_GRIPPER_CHANNEL ? cfg_.gripper_offset : 0);
   if (v < 0) v = 0;
@@ -339,10 +337,6 @@ uint32_t Chain::max_rate_hz(uint32_t baud, uint16_t return_delay_us, bool fast) 
   uint64_t hz = 1000000ull / need;
   return hz > PERSEUS_MAX_CONTROL_HZ ? PERSEUS_MAX_CONTROL_HZ : static_cast<uint32_t>(hz);
 }
-
-bool Chain::fast_read() const { return slow_ == PERSEUS_CHANNELS; }
-
-uint8_t Chain::slow_channel() const { return slow_; }
 
 // Worked out when a Firmware Version changes, not every cycle.
 uint8_t Chain::find_slow_channel() const {

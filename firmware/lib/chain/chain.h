@@ -97,7 +97,7 @@ class Chain {
   // configuration job failed, no read-back differed, no actuator went silent
   // and no scan missed one.
   bool online() const { return online_; }
-  uint32_t baud() const;
+  uint32_t baud() const { return port_.baud(); }
   uint8_t scan_hits(const ChainScanHit** hits) const;
 
   // Bytes the periodic exchange puts on the wire each way, and its wire
@@ -113,10 +113,10 @@ class Chain {
 
   // The periodic read is a Fast Sync Read: every actuator's Firmware Version
   // (from its bring-up ping) is known and has it. Otherwise Sync Read.
-  bool fast_read() const;
+  bool fast_read() const { return slow_ == PERSEUS_CHANNELS; }
   // The channel whose firmware keeps the chain on Sync Read (the oldest),
   // or PERSEUS_CHANNELS if none does; its firmware version (0: unknown).
-  uint8_t slow_channel() const;
+  uint8_t slow_channel() const { return slow_; }
   uint8_t firmware(uint8_t ch) const { return ch < PERSEUS_CHANNELS ? firmware_[ch] : 0; }
 
   // Statistics for status and benchmarks.

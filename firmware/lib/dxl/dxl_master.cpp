@@ -75,8 +75,6 @@ uint32_t Master::fast_status_bytes(uint16_t len, uint8_t n) {
   return 8u + (uint32_t)n * ((uint32_t)len + 4u);
 }
 
-const Reply& Master::reply(uint8_t i) const { return replies_[i < MAX_REPLIES ? i : 0]; }
-
 const Reply* Master::reply_from(uint8_t id) const {
   for (uint8_t i = 0; i < n_; ++i)
     if (replies_[i].id == id) return &replies_[i];

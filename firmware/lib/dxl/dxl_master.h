@@ -125,7 +125,7 @@ class Master {
   void abort();
 
   uint8_t reply_count() const { return n_; }  // replies expected by the last transaction
-  const Reply& reply(uint8_t i) const;        // in the order requested
+  const Reply& reply(uint8_t i) const { return replies_[i < MAX_REPLIES ? i : 0]; }  // in the order requested
   // The reply from this ID in the last transaction, or null.
   const Reply* reply_from(uint8_t id) const;
   bool all_ok() const;  // every expected reply is REPLY_OK (true when none was expected)

@@ -103,18 +103,6 @@ const Entry* find_by_name(const char* name) {
 }  // namespace xh430
 
 // Little-endian, low byte first, as every multi-byte field of the protocol.
-void put_value(const Entry& e, int32_t value, uint8_t* out) {
-  uint32_t v = (uint32_t)value;
-  if (e.size == 4) {  // the goals, every control cycle: no loop
-    out[0] = (uint8_t)v;
-    out[1] = (uint8_t)(v >> 8);
-    out[2] = (uint8_t)(v >> 16);
-    out[3] = (uint8_t)(v >> 24);
-    return;
-  }
-  for (uint8_t i = 0; i < e.size; ++i) out[i] = (uint8_t)(v >> (8 * i));
-}
-
 // Assemble, then sign-extend from the entry's top bit.
 int32_t get_value(const Entry& e, const uint8_t* in) {
   uint32_t v = 0;
@@ -126,14 +114,6 @@ int32_t get_value(const Entry& e, const uint8_t* in) {
     if (v & sign) v |= ~((sign << 1) - 1);
   }
   return (int32_t)v;
-}
-
-// Range of the entry's width and sign (unsigned 4-byte entries top out at INT32_MAX here).
-bool value_fits(const Entry& e, int32_t value) {
-  if (e.size >= 4) return e.is_signed || value >= 0;
-  int32_t span = (int32_t)1 << (8 * e.size);
-  if (e.is_signed) return value >= -span / 2 && value < span / 2;
-  return value >= 0 && value < span;
 }
 
 // Baud Rate register table of the X series.

@@ -65,12 +65,28 @@ const Entry* find_by_address(uint16_t address);
 const Entry* find_by_name(const char* name);
 }  // namespace xh430
 
-// Store value little-endian in e.size bytes.
-void put_value(const Entry& e, int32_t value, uint8_t* out);
+// Store value little-endian in e.size bytes (inline: the goals of every control cycle).
+inline void put_value(const Entry& e, int32_t value, uint8_t* out) {
+  const uint32_t v = (uint32_t)value;
+  if (e.size == 4) {  // the goals: no loop
+    out[0] = (uint8_t)v;
+    out[1] = (uint8_t)(v >> 8);
+    out[2] = (uint8_t)(v >> 16);
+    out[3] = (uint8_t)(v >> 24);
+    return;
+  }
+  for (uint8_t i = 0; i < e.size; ++i) out[i] = (uint8_t)(v >> (8 * i));
+}
 // Read e.size little-endian bytes, sign-extended when e.is_signed.
 int32_t get_value(const Entry& e, const uint8_t* in);
-// True if value is representable in the entry (its size and sign).
-bool value_fits(const Entry& e, int32_t value);
+// True if value is representable in the entry (its size and sign; unsigned
+// 4-byte entries top out at INT32_MAX here).
+inline bool value_fits(const Entry& e, int32_t value) {
+  if (e.size >= 4) return e.is_signed || value >= 0;
+  const int32_t span = (int32_t)1 << (8 * e.size);
+  if (e.is_signed) return value >= -span / 2 && value < span / 2;
+  return value >= 0 && value < span;
+}
 
 // Baud Rate register value to bit/s; 0 if unknown.
 uint32_t baud_from_register(uint8_t reg);

@@ -200,11 +200,6 @@ bool Executor::configure(const MotionSettings& s, const char** reason) {
   return true;
 }
 
-bool Executor::running() const {
-  uint8_t p = phase_.load(std::memory_order_acquire);
-  return p == PHASE_APPROACH || p == PHASE_SMOOTH || p == PHASE_STEP;
-}
-
 // The trajectory as the executor needs it; the parser has checked more.
 static const char* trajectory_problem(const Trajectory& t) {
   if (t.count < 2) return "trajectory has fewer than 2 waypoints";

@@ -76,7 +76,10 @@ class Executor {
   void goals_written() { goal_on_bus_ = true; }
 
   MotionPhase phase() const { return (MotionPhase)phase_.load(std::memory_order_acquire); }
-  bool running() const;
+  bool running() const {  // approach, smooth or step: goals come from the executor
+    const uint8_t p = phase_.load(std::memory_order_acquire);
+    return p == PHASE_APPROACH || p == PHASE_SMOOTH || p == PHASE_STEP;
+  }
   // Oldest queued event; false when none. Overflow keeps the oldest and counts.
   bool poll_event(MotionEvent* e);
   const RunSummary& summary() const { return summary_; }
