@@ -236,11 +236,11 @@ TEST(Interp, DegenerateTrajectoriesAreHarmless) {
 TEST(Interp, LookAheadGivesTheGoalsOfAnEntryComputedAtOnce) {
   traj_clear(&g_t);
   uint32_t t_ms = 0;
-  for (uint16_t k = 0; k < 120; ++k) {
-    // lengths 1..12 ms and some 100 ms, goals wandering with reversals and holds
+  for (uint16_t k = 0; k < 200; ++k) {
+    // lengths 1..28 ms (every partial look-ahead) and some 100 ms, goals wandering with reversals and holds
     traj_add(&g_t, t_ms, (uint16_t)(2048 + (k * 37) % 301), (uint16_t)(1024 + (k % 7) * 45),
              (uint16_t)(k % 5 == 0 ? 3000 : 3000 - k), (uint16_t)(1 + (k / 3) * 2));
-    t_ms += k % 13 == 12 ? 100u : (uint32_t)(k % 13 + 1);
+    t_ms += k % 29 == 28 ? 100u : (uint32_t)(k % 29 + 1);
   }
   TrajCursor run, fresh;
   traj_cursor_reset(&run);
@@ -255,8 +255,6 @@ TEST(Interp, LookAheadGivesTheGoalsOfAnEntryComputedAtOnce) {
     // the cached coefficients themselves are the same, bit for bit
     if (run.seg == fresh.seg)
       for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
-        ASSERT_EQ(memcmp(&run.c2[ch], &fresh.c2[ch], sizeof(float)), 0) << us;
-        ASSERT_EQ(memcmp(&run.c3[ch], &fresh.c3[ch], sizeof(float)), 0) << us;
         ASSERT_EQ(memcmp(&run.m1[ch], &fresh.m1[ch], sizeof(float)), 0) << us;
         ASSERT_EQ(run.flat, fresh.flat) << us;
         ASSERT_EQ(run.inv_q, fresh.inv_q) << us;
@@ -267,6 +265,31 @@ TEST(Interp, LookAheadGivesTheGoalsOfAnEntryComputedAtOnce) {
       }
   }
   EXPECT_GT(full_ahead, 100u);  // the long segments did finish their look-ahead
+}
+
+// The last waypoint's tangent is 0 whatever lies past the end of the
+// waypoints (a longer file's stale entries): the look-ahead into the last
+// segment must not read them (it once did, through wp[count]).
+TEST(Interp, LookAheadIntoTheLastSegmentIgnoresWhatLiesPastTheEnd) {
+  traj_clear(&g_t);
+  traj_add(&g_t, 0, 1000, 1000, 1000, 1000);
+  traj_add(&g_t, 100, 1500, 1200, 1100, 1000);
+  traj_add(&g_t, 200, 2000, 1400, 1200, 1000);
+  traj_add(&g_t, 300, 2500, 1600, 1300, 1000);  // stale: cut off below
+  traj_add(&g_t, 400, 3000, 1800, 1400, 1000);
+  g_t.count = 3;
+  TrajCursor run, fresh;
+  traj_cursor_reset(&run);
+  for (uint32_t us = 0; us < 200000; us += 1000) {
+    uint16_t a[PERSEUS_CHANNELS], b[PERSEUS_CHANNELS];
+    traj_sample(g_t, &run, us, a);
+    traj_cursor_reset(&fresh);
+    traj_sample(g_t, &fresh, us, b);
+    for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) ASSERT_EQ(a[ch], b[ch]) << us << " ch " << int(ch);
+    if (us >= 100000) {
+      for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) ASSERT_EQ(run.m1[ch], 0.0f) << us;
+    }
+  }
 }
 
 namespace {

@@ -13,23 +13,36 @@ struct Cubic {
 // (w1 + w2) / (w1/d0 + w2/d1) equals (w1 + w2) D0 D1 / (w1 D1 h0 + w2 D0 h1),
 // which is exact in 64-bit integers, so one float division remains.
 // a, c: the neighbours of b (null at an end of the trajectory: tangent 0).
-float tangent_w(const Waypoint* a, const Waypoint& b, const Waypoint* c, uint8_t ch) {
-  if (a == nullptr || c == nullptr || ch >= PERSEUS_CHANNELS) return 0.0f;
+// The tangent is *num / *den; the look-ahead divides in a later cycle.
+void tangent_parts(const Waypoint* a, const Waypoint& b, const Waypoint* c, uint8_t ch, float* num_f, float* den_f) {
+  *num_f = 0.0f;
+  *den_f = 1.0f;
+  if (a == nullptr || c == nullptr || ch >= PERSEUS_CHANNELS) return;
   const int64_t h0 = (int64_t)b.t_ms - (int64_t)a->t_ms;
   const int64_t h1 = (int64_t)c->t_ms - (int64_t)b.t_ms;
   const int64_t d0 = (int64_t)b.goal[ch] - (int64_t)a->goal[ch];
   const int64_t d1 = (int64_t)c->goal[ch] - (int64_t)b.goal[ch];
-  if (h0 <= 0 || h1 <= 0) return 0.0f;             // not a valid trajectory: stay put
-  if ((d0 > 0) != (d1 > 0) || d0 == 0 || d1 == 0) return 0.0f;  // extremum or flat
+  if (h0 <= 0 || h1 <= 0) return;             // not a valid trajectory: stay put
+  if ((d0 > 0) != (d1 > 0) || d0 == 0 || d1 == 0) return;  // extremum or flat
   const int64_t w1 = 2 * h1 + h0;
   const int64_t w2 = h1 + 2 * h0;
   const int64_t num = (w1 + w2) * d0 * d1;
   const int64_t den = w1 * d1 * h0 + w2 * d0 * h1;  // same sign as d: never 0
   // An integer that fits 32 bits converts to the same float from either
   // width; the 32-bit conversion is a quarter of the 64-bit one's work on the M3.
-  if (num >= INT32_MIN && num <= INT32_MAX && den >= INT32_MIN && den <= INT32_MAX)
-    return (float)(int32_t)num / (float)(int32_t)den;
-  return (float)num / (float)den;
+  if (num >= INT32_MIN && num <= INT32_MAX && den >= INT32_MIN && den <= INT32_MAX) {
+    *num_f = (float)(int32_t)num;
+    *den_f = (float)(int32_t)den;
+  } else {
+    *num_f = (float)num;
+    *den_f = (float)den;
+  }
+}
+
+float tangent_w(const Waypoint* a, const Waypoint& b, const Waypoint* c, uint8_t ch) {
+  float num, den;
+  tangent_parts(a, b, c, ch, &num, &den);
+  return num / den;
 }
 
 float tangent_of(const Trajectory& t, uint16_t k, uint8_t ch) {
@@ -37,17 +50,31 @@ float tangent_of(const Trajectory& t, uint16_t k, uint8_t ch) {
   return tangent_w(&t.wp[k - 1], t.wp[k], &t.wp[k + 1], ch);
 }
 
-// The Hermite cubic of channel ch from a to b, from the tangents m0, m1 at its ends.
+// The Hermite cubic of channel ch from a to b, from the tangents m0, m1 at
+// its ends, in two halves (the look-ahead takes them in separate cycles):
+// the products, parked in q as base, h m0, h m1, dC; then the sums, c3 then c2.
+void hermite_products(const Waypoint& a, const Waypoint& b, uint8_t ch, float m0, float m1, Cubic* q) {
+  const float h = (float)(b.t_ms - a.t_ms);
+  q->base = (float)a.goal[ch];
+  q->c1 = h * m0;
+  q->c2 = h * m1;
+  q->c3 = (float)((int32_t)b.goal[ch] - (int32_t)a.goal[ch]);
+}
+
+float sum_c3(const Cubic& parked) { return -2.0f * parked.c3 + parked.c1 + parked.c2; }
+
+float sum_c2(const Cubic& parked) { return 3.0f * parked.c3 - 2.0f * parked.c1 - parked.c2; }
+
+void hermite_sums(Cubic* q) {
+  const float c3 = sum_c3(*q);
+  q->c2 = sum_c2(*q);
+  q->c3 = c3;
+}
+
 Cubic hermite(const Waypoint& a, const Waypoint& b, uint8_t ch, float m0, float m1) {
   Cubic q;
-  const float h = (float)(b.t_ms - a.t_ms);
-  const float dc = (float)((int32_t)b.goal[ch] - (int32_t)a.goal[ch]);
-  const float hm0 = h * m0;
-  const float hm1 = h * m1;
-  q.base = (float)a.goal[ch];
-  q.c1 = hm0;
-  q.c2 = 3.0f * dc - 2.0f * hm0 - hm1;
-  q.c3 = -2.0f * dc + hm0 + hm1;
+  hermite_products(a, b, ch, m0, m1, &q);
+  hermite_sums(&q);
   return q;
 }
 
@@ -142,14 +169,40 @@ int32_t fixed_goal(const TrajCursor* c, uint8_t ch, int32_t sq) {
   return (((int32_t)c->start[ch] << 12) + mul_s(a, sq) + 2048) >> 12;
 }
 
-// Look-ahead steps for the next segment, one a cycle: a tangent per channel,
-// then its cubic per channel, then that cubic's fixed-point form per channel,
-// then the scale of s. Small steps keep what any one cycle adds small (the worst
-// cycle is what the CPU budget is judged on: docs/performance.md).
-const uint8_t AHEAD_CUBIC = PERSEUS_CHANNELS;
-const uint8_t AHEAD_FIXED = 2 * PERSEUS_CHANNELS;
-const uint8_t AHEAD_INV_Q = 3 * PERSEUS_CHANNELS;
-static_assert(AHEAD_INV_Q + 1 == TRAJ_AHEAD_STEPS, "the header's count of look-ahead steps");
+// Look-ahead steps for the next segment, one a cycle, each per channel: a
+// tangent's integer part, its division, the cubic's products, its c3, its
+// c2, its fixed-point form; then the scale of s in two halves. Small steps
+// keep what any one cycle adds small (the worst cycle is what the CPU budget
+// is judged on: docs/performance.md).
+const uint8_t AHEAD_DIV = PERSEUS_CHANNELS;
+const uint8_t AHEAD_CUBIC = 2 * PERSEUS_CHANNELS;
+const uint8_t AHEAD_C3 = 3 * PERSEUS_CHANNELS;
+const uint8_t AHEAD_C2 = 4 * PERSEUS_CHANNELS;
+const uint8_t AHEAD_FIXED = 5 * PERSEUS_CHANNELS;
+const uint8_t AHEAD_INV_Q = 6 * PERSEUS_CHANNELS;
+static_assert(AHEAD_INV_Q + 2 == TRAJ_AHEAD_STEPS, "the header's count of look-ahead steps");
+
+// Bits of floor(2^62 / d) (traj_s_scale), n at a time: r the remainder so far.
+void scale_bits(uint32_t d, uint32_t* r, uint32_t* q, int n) {
+  uint32_t rr = *r, qq = *q;
+  for (int i = 0; i < n; ++i) {
+    const bool carry = (rr >> 31) != 0;  // 2r >= 2^32 > d
+    rr <<= 1;
+    qq <<= 1;
+    if (carry || rr >= d) {
+      rr -= d;
+      qq |= 1u;
+    }
+  }
+  *r = rr;
+  *q = qq;
+}
+
+// The divisor of traj_s_scale for h_us (above 0): h shifted up to 32 bits; b = floor(log2 h).
+uint32_t scale_divisor(uint32_t h_us, uint8_t* b) {
+  *b = (uint8_t)(31 - __builtin_clz(h_us));
+  return h_us << (31 - *b);
+}
 
 // x == 0.0f (either zero) from its bits: no soft-float compare on the M3.
 bool is_zero(float x) {
@@ -158,88 +211,107 @@ bool is_zero(float x) {
   return (b << 1) == 0;
 }
 
-// Fills the cursor's cache for segment seg. Moving on to the next segment,
-// its first tangents are the ones the last segment ended with, and what the
-// look-ahead got done during the last segment is taken as it is.
+// The tangent of channel ch at waypoint k as tangent_of gives it, undivided.
+void tangent_parts_of(const Trajectory& t, uint16_t k, uint8_t ch, float* num, float* den) {
+  if (t.count < 2 || k == 0 || k + 1 >= t.count) {
+    *num = 0.0f;
+    *den = 1.0f;
+    return;
+  }
+  tangent_parts(&t.wp[k - 1], t.wp[k], &t.wp[k + 1], ch, num, den);
+}
+
+// One step of the work for segment nseg (nseg + 1 < count), with the
+// tangents at its first waypoint in c->m1 (the current segment's last).
+void ahead_step(const Trajectory& t, TrajCursor* c, uint16_t nseg) {
+  const uint8_t step = c->ahead_step;
+  if (step < AHEAD_DIV) {
+    tangent_parts_of(t, (uint16_t)(nseg + 1), step, &c->ahead_m1[step], &c->ahead_den[step]);
+  } else if (step < AHEAD_CUBIC) {
+    const uint8_t ch = (uint8_t)(step - AHEAD_DIV);
+    c->ahead_m1[ch] = c->ahead_m1[ch] / c->ahead_den[ch];
+  } else if (step < AHEAD_C3) {
+    const uint8_t ch = (uint8_t)(step - AHEAD_CUBIC);
+    Cubic q;
+    hermite_products(t.wp[nseg], t.wp[nseg + 1], ch, c->m1[ch], c->ahead_m1[ch], &q);
+    c->ahead_c1[ch] = q.c1;
+    c->ahead_c2[ch] = q.c2;
+    c->ahead_c3[ch] = q.c3;
+  } else if (step < AHEAD_FIXED) {
+    // c3 parked in ahead_den (free after the division) until c2 is done
+    const uint8_t ch = (uint8_t)(step - (step < AHEAD_C2 ? AHEAD_C3 : AHEAD_C2));
+    Cubic q;
+    q.c1 = c->ahead_c1[ch];
+    q.c2 = c->ahead_c2[ch];
+    q.c3 = c->ahead_c3[ch];
+    if (step < AHEAD_C2) {
+      c->ahead_den[ch] = sum_c3(q);
+    } else {
+      c->ahead_c2[ch] = sum_c2(q);
+      c->ahead_c3[ch] = c->ahead_den[ch];
+    }
+  } else if (step < AHEAD_INV_Q) {
+    const uint8_t ch = (uint8_t)(step - AHEAD_FIXED);
+    Cubic q;
+    q.c1 = c->ahead_c1[ch];
+    q.c2 = c->ahead_c2[ch];
+    q.c3 = c->ahead_c3[ch];
+    if (ch == 0) c->ahead_flat = c->ahead_float_only = 0;
+    const uint8_t bit = (uint8_t)(1u << ch);
+    // base + s (0 + s (0 + s 0)) is base exactly: no need to evaluate it
+    if (is_zero(q.c1) && is_zero(q.c2) && is_zero(q.c3)) c->ahead_flat = (uint8_t)(c->ahead_flat | bit);
+    else if (!fix_cubic(q, c->ahead_q[ch])) c->ahead_float_only = (uint8_t)(c->ahead_float_only | bit);
+  } else {
+    uint32_t h_us = t.wp[nseg + 1].t_ms * 1000u - t.wp[nseg].t_ms * 1000u;
+    if (h_us == 0) h_us = 1;
+    uint8_t b;
+    const uint32_t d = scale_divisor(h_us, &b);
+    if (step == AHEAD_INV_Q) {  // the first 16 quotient bits
+      c->ahead_scale_r = 1u << 30;
+      c->ahead_inv_q = 0;
+    }
+    scale_bits(d, &c->ahead_scale_r, &c->ahead_inv_q, 16);
+    c->ahead_inv_shift = (uint8_t)(b + 2);
+  }
+  c->ahead_step = (uint8_t)(step + 1);
+}
+
+// Makes seg the cursor's segment: the look-ahead's work for it, finished
+// here what the last segment left undone (all of it after a jump, with
+// the tangents at seg worked out first), then taken over.
 void enter_segment(const Trajectory& t, TrajCursor* c, uint16_t seg) {
-  const bool next = c->ready && c->seg + 1 == seg;
-  const uint8_t done = next && c->ahead_seg == seg ? c->ahead_step : 0;
+  if (!(c->ready && c->seg + 1 == seg && c->ahead_seg == seg)) {
+    for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) c->m1[ch] = tangent_of(t, seg, ch);
+    c->ahead_seg = seg;
+    c->ahead_step = 0;
+  }
+  while (c->ahead_step < TRAJ_AHEAD_STEPS) ahead_step(t, c, seg);
   c->seg = seg;
   c->t0_us = t.wp[seg].t_ms * 1000u;
   c->t1_us = t.wp[seg + 1].t_ms * 1000u;
-  if (done > AHEAD_INV_Q) {
-    c->inv_q = c->ahead_inv_q;
-    c->inv_shift = c->ahead_inv_shift;
-  } else {
-    traj_s_scale(c->t1_us - c->t0_us, &c->inv_q, &c->inv_shift);
-  }
-  c->flat = 0;
-  c->float_only = 0;
+  c->inv_q = c->ahead_inv_q;
+  c->inv_shift = c->ahead_inv_shift;
+  c->flat = c->ahead_flat;
+  c->float_only = c->ahead_float_only;
+  memcpy(c->m1, c->ahead_m1, sizeof c->m1);
+  memcpy(c->q, c->ahead_q, sizeof c->q);
   for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
-    const float m1 = done > ch ? c->ahead_m1[ch] : tangent_of(t, seg + 1, ch);
-    Cubic q;
-    if (done > AHEAD_CUBIC + ch) {
-      q.base = c->ahead_base[ch];
-      q.c1 = c->ahead_c1[ch];
-      q.c2 = c->ahead_c2[ch];
-      q.c3 = c->ahead_c3[ch];
-    } else {
-      const float m0 = next ? c->m1[ch] : tangent_of(t, seg, ch);
-      q = cubic_from(t, seg, ch, m0, m1);
-    }
-    c->m1[ch] = m1;
-    c->base[ch] = q.base;
-    c->c1[ch] = q.c1;
-    c->c2[ch] = q.c2;
-    c->c3[ch] = q.c3;
     const uint16_t a = t.wp[seg].goal[ch], b = t.wp[seg + 1].goal[ch];
     c->lo[ch] = a < b ? a : b;
     c->hi[ch] = a < b ? b : a;
     c->start[ch] = a;
-    // base + s (0 + s (0 + s 0)) is base exactly: no need to evaluate it
-    if (is_zero(q.c1) && is_zero(q.c2) && is_zero(q.c3)) {
-      c->flat = (uint8_t)(c->flat | (1u << ch));
-    } else if (done > AHEAD_FIXED + ch) {
-      for (int i = 0; i < 3; ++i) c->q[ch][i] = c->ahead_q[ch][i];
-      c->float_only = (uint8_t)(c->float_only | (c->ahead_float_only & (1u << ch)));
-    } else if (!fix_cubic(q, c->q[ch])) {
-      c->float_only = (uint8_t)(c->float_only | (1u << ch));
-    }
   }
   c->ready = true;
   c->ahead_seg = (uint16_t)(seg + 1);
   c->ahead_step = 0;
 }
 
-// One step of the work for segment seg+1 (if there is one), done while the
-// cursor is in seg: the same calls enter_segment would make, spread out.
+// One step of the work for segment seg+1, if there is one, done while the
+// cursor is in seg.
 void look_ahead(const Trajectory& t, TrajCursor* c) {
   const uint16_t nseg = c->ahead_seg;
   if (c->ahead_step >= TRAJ_AHEAD_STEPS || nseg != c->seg + 1 || nseg + 1 >= t.count) return;
-  const uint8_t step = c->ahead_step;
-  if (step < AHEAD_CUBIC) {
-    c->ahead_m1[step] = tangent_of(t, (uint16_t)(nseg + 1), step);
-  } else if (step < AHEAD_FIXED) {
-    const uint8_t ch = (uint8_t)(step - AHEAD_CUBIC);
-    const Cubic q = cubic_from(t, nseg, ch, c->m1[ch], c->ahead_m1[ch]);
-    c->ahead_base[ch] = q.base;
-    c->ahead_c1[ch] = q.c1;
-    c->ahead_c2[ch] = q.c2;
-    c->ahead_c3[ch] = q.c3;
-  } else if (step < AHEAD_INV_Q) {
-    const uint8_t ch = (uint8_t)(step - AHEAD_FIXED);
-    Cubic q;
-    q.base = c->ahead_base[ch];
-    q.c1 = c->ahead_c1[ch];
-    q.c2 = c->ahead_c2[ch];
-    q.c3 = c->ahead_c3[ch];
-    if (ch == 0) c->ahead_float_only = 0;
-    if (!fix_cubic(q, c->ahead_q[ch]))
-      c->ahead_float_only = (uint8_t)(c->ahead_float_only | (1u << ch));
-  } else {
-    traj_s_scale(t.wp[nseg + 1].t_ms * 1000u - t.wp[nseg].t_ms * 1000u, &c->ahead_inv_q, &c->ahead_inv_shift);
-  }
-  c->ahead_step = (uint8_t)(step + 1);
+  ahead_step(t, c, nseg);
 }
 
 }  // namespace
@@ -271,9 +343,10 @@ void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out
       continue;
     }
     int32_t r;
-    if (c->float_only & (1u << ch)) {
+    if (c->float_only & (1u << ch)) {  // never for a checked trajectory: the cubic is worked out again
+      const Cubic q = cubic_of(t, c->seg, ch);
       const float s = (float)dt / (float)(c->t1_us - c->t0_us);
-      const float v = c->base[ch] + s * (c->c1[ch] + s * (c->c2[ch] + s * c->c3[ch]));
+      const float v = q.base + s * (q.c1 + s * (q.c2 + s * q.c3));
       r = (int32_t)(v + 0.5f);  // round to nearest
       slow = true;
     } else {
@@ -292,19 +365,11 @@ void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out
 // 64-bit division of the C library is several times slower on the M3).
 void traj_s_scale(uint32_t h_us, uint32_t* inv_q, uint8_t* shift) {
   if (h_us == 0) h_us = 1;
-  const uint8_t b = (uint8_t)(31 - __builtin_clz(h_us));
-  const uint32_t d = h_us << (31 - b);  // top bit set
-  uint32_t r = 1u << 30;                // 2^62 / 2^32: under d, no quotient bit yet
+  uint8_t b;
+  const uint32_t d = scale_divisor(h_us, &b);  // top bit set
+  uint32_t r = 1u << 30;                       // 2^62 / 2^32: under d, no quotient bit yet
   uint32_t q = 0;
-  for (int i = 0; i < 32; ++i) {
-    const bool carry = (r >> 31) != 0;  // 2r >= 2^32 > d
-    r <<= 1;
-    q <<= 1;
-    if (carry || r >= d) {
-      r -= d;
-      q |= 1u;
-    }
-  }
+  scale_bits(d, &r, &q, 32);
   *shift = (uint8_t)(b + 2);
   *inv_q = q;
 }

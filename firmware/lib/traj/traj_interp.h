@@ -15,10 +15,11 @@
 #include "traj_types.h"
 
 // Where the executor is in a trajectory, with the current segment's cubic
-// coefficients cached: C(s) = base + s (c1 + s (c2 + s c3)), s in [0, 1].
-// Look-ahead steps: a tangent, a cubic and its fixed-point form per channel,
-// then the fixed-point scale of s.
-const uint8_t TRAJ_AHEAD_STEPS = 3 * PERSEUS_CHANNELS + 1;
+// cached in fixed point: C(s) = start + s (q0 + s (q1 + s q2)), s in [0, 1].
+// Look-ahead steps, per channel: a tangent (integers, then its division), a
+// cubic (products, c3, c2) and its fixed-point form; then the fixed-point
+// scale of s in two halves.
+const uint8_t TRAJ_AHEAD_STEPS = 6 * PERSEUS_CHANNELS + 2;
 
 struct TrajCursor {
   uint16_t seg;                       // current segment: waypoints seg .. seg+1
@@ -27,10 +28,6 @@ struct TrajCursor {
   uint32_t t1_us;                     // time of waypoint seg+1
   uint32_t inv_q;                     // s in Q29 = (t - t0) * inv_q >> inv_shift (traj_interp.cpp s_scale)
   uint8_t inv_shift;
-  float base[PERSEUS_CHANNELS];       // C_k
-  float c1[PERSEUS_CHANNELS];         // h m_k
-  float c2[PERSEUS_CHANNELS];         // 3 dC - 2 h m_k - h m_k+1
-  float c3[PERSEUS_CHANNELS];         // -2 dC + h m_k + h m_k+1
   uint16_t lo[PERSEUS_CHANNELS];      // the segment's end values, ordered:
   uint16_t hi[PERSEUS_CHANNELS];      // a goal never leaves [lo, hi]
   float m1[PERSEUS_CHANNELS];         // tangents at waypoint seg+1: the next segment's first
@@ -41,19 +38,23 @@ struct TrajCursor {
   int32_t q[PERSEUS_CHANNELS][3];     // c1, c2, c3 in Q12
   uint16_t start[PERSEUS_CHANNELS];   // base as a count (the goal at waypoint seg)
   // Look-ahead for segment seg+1, one step a cycle, valid when ahead_seg ==
-  // seg+1; what a jump or a segment shorter than TRAJ_AHEAD_STEPS cycles
-  // left undone is computed at entry.
+  // seg+1; entering a segment finishes it (all of it after a jump, or what
+  // a segment shorter than TRAJ_AHEAD_STEPS cycles left) and takes it over.
   uint16_t ahead_seg;                 // the segment the look-ahead is for
   uint8_t ahead_step;                 // steps done (tangents, cubics, fixed forms, scale of s)
-  float ahead_m1[PERSEUS_CHANNELS];   // tangents at waypoint seg+2
-  float ahead_base[PERSEUS_CHANNELS]; // the next segment's base, c1, c2, c3
-  float ahead_c1[PERSEUS_CHANNELS];
-  float ahead_c2[PERSEUS_CHANNELS];
-  float ahead_c3[PERSEUS_CHANNELS];
-  uint32_t ahead_inv_q;               // the next segment's scale of s
+  float ahead_m1[PERSEUS_CHANNELS];   // tangents at waypoint seg+2 (their numerators before the division)
+  float ahead_den[PERSEUS_CHANNELS];  // their denominators; then the cubic's c3 until its c2 is done
+  // the next segment's float cubic (its base C_k is its start), which the
+  // fixed-point form is made from; the products parked here before the sums
+  float ahead_c1[PERSEUS_CHANNELS];   // h m_k
+  float ahead_c2[PERSEUS_CHANNELS];   // 3 dC - 2 h m_k - h m_k+1
+  float ahead_c3[PERSEUS_CHANNELS];   // -2 dC + h m_k + h m_k+1
+  uint32_t ahead_inv_q;               // the next segment's scale of s (half of it after its first step)
+  uint32_t ahead_scale_r;             // ... the division's remainder between its two steps
   uint8_t ahead_inv_shift;
-  int32_t ahead_q[PERSEUS_CHANNELS][3];       // and its fixed-point form
-  uint8_t ahead_float_only;
+  int32_t ahead_q[PERSEUS_CHANNELS][3];       // and its fixed-point form,
+  uint8_t ahead_float_only;                   // its float_only
+  uint8_t ahead_flat;                         // and flat bits
 };
 
 // The fixed-point scale of s on a segment h_us long: s in Q29 is
