@@ -414,3 +414,78 @@ TEST(FastWhole, SettlesAsFedByteByByte) {
     EXPECT_EQ(b.bytes_received, a.bytes_received);
   }
 }
+
+// The control cycle's exchange in one transaction: on the wire, exactly the
+// typed Sync Write and then the Fast Sync Read, as each alone would send
+// them; the replies are the read's, judged as in AllFourInOnePacket.
+TEST_F(FastTest, SyncWriteThenReadSendsBothPacketsAndTakesTheReadsReplies) {
+  const int32_t goals[4] = {100, 2048, 4095, 253};  // 253 = 0xFD: the FD scan runs too
+  ASSERT_TRUE(m.start_sync_write(x::GOAL_POSITION, IDS4, goals, 4));
+  const Bytes write_alone = port.sent;
+  port.sent.clear();
+  ASSERT_TRUE(m.start_fast_sync_read(x::PRESENT_POSITION, IDS4, 4));
+  const Bytes read_alone = port.sent;
+  port.arrive(50, fast_status(four(7), 4));
+  EXPECT_TRUE(poll_at(50));
+  port.sent.clear();
+  const uint32_t before = m.stats().transactions;
+
+  ASSERT_TRUE(m.start_sync_write_then_read(x::GOAL_POSITION, IDS4, goals, 4, dxl::FAST_SYNC_READ,
+                                           x::PRESENT_POSITION.address, x::PRESENT_POSITION.size, IDS4, 4));
+  Bytes both = write_alone;
+  both.insert(both.end(), read_alone.begin(), read_alone.end());
+  EXPECT_EQ(both, port.sent);
+  EXPECT_EQ(before + 1, m.stats().transactions);
+  EXPECT_EQ(4, m.reply_count());
+  EXPECT_FALSE(poll_at(100));  // the read's replies are awaited
+  port.arrive(200, fast_status(four(2000), 4));
+  EXPECT_TRUE(poll_at(200));
+  ASSERT_TRUE(m.all_ok());
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(2000 + i, m.reply((uint8_t)i).value(x::PRESENT_POSITION));
+}
+
+// A Sync Read behind the write as well (the chain's fallback for old firmware).
+TEST_F(FastTest, SyncWriteThenSyncReadIsTheSameAsBothAlone) {
+  const int32_t goals[4] = {1, 2, 3, 4};
+  ASSERT_TRUE(m.start_sync_write(x::GOAL_POSITION, IDS4, goals, 4));
+  Bytes both = port.sent;
+  port.sent.clear();
+  ASSERT_TRUE(m.start_sync_read(x::PRESENT_POSITION, IDS4, 4));
+  both.insert(both.end(), port.sent.begin(), port.sent.end());
+  m.abort();
+  port.sent.clear();
+  for (int cycle = 0; cycle < 2; ++cycle) {  // encoded, then from the kept request
+    ASSERT_TRUE(m.start_sync_write_then_read(x::GOAL_POSITION, IDS4, goals, 4, dxl::SYNC_READ,
+                                             x::PRESENT_POSITION.address, x::PRESENT_POSITION.size, IDS4, 4));
+    EXPECT_EQ(both, port.sent) << cycle;
+    EXPECT_EQ(4, m.reply_count());
+    m.abort();
+    port.sent.clear();
+  }
+}
+
+// Bad arguments of either half: refused, named, nothing sent, nothing armed.
+TEST_F(FastTest, SyncWriteThenReadRefusesEitherHalfsBadArguments) {
+  const int32_t goals[4] = {1, 2, 3, 4};
+  const uint8_t dup[4] = {1, 2, 2, 4};
+  const uint16_t a = x::PRESENT_POSITION.address, n = x::PRESENT_POSITION.size;
+  EXPECT_FALSE(m.start_sync_write_then_read(x::GOAL_POSITION, IDS4, nullptr, 4, dxl::FAST_SYNC_READ, a, n, IDS4, 4));
+  EXPECT_EQ(dxl::ERR_BAD_ARGUMENT, m.last_error());
+  EXPECT_FALSE(m.start_sync_write_then_read(x::GOAL_POSITION, IDS4, goals, 4, dxl::FAST_SYNC_READ, a, n, dup, 4));
+  EXPECT_EQ(dxl::ERR_DUPLICATE_ID, m.last_error());
+  EXPECT_FALSE(m.start_sync_write_then_read(x::GOAL_POSITION, dup, goals, 4, dxl::FAST_SYNC_READ, a, n, IDS4, 4));
+  EXPECT_EQ(dxl::ERR_DUPLICATE_ID, m.last_error());
+  EXPECT_FALSE(m.start_sync_write_then_read(x::PRESENT_POSITION, IDS4, goals, 4, dxl::FAST_SYNC_READ, a, n, IDS4, 4));
+  EXPECT_EQ(dxl::ERR_READ_ONLY, m.last_error());
+  EXPECT_FALSE(m.start_sync_write_then_read(x::GOAL_POSITION, IDS4, goals, 4, dxl::FAST_SYNC_READ, a,
+                                            (uint16_t)(dxl::MAX_FAST_DATA + 1), IDS4, 4));
+  EXPECT_EQ(dxl::ERR_FAST_TOO_LONG, m.last_error());
+  EXPECT_FALSE(m.start_sync_write_then_read(x::GOAL_POSITION, IDS4, goals, 4, dxl::READ, a, n, IDS4, 4));
+  EXPECT_EQ(dxl::ERR_BAD_ARGUMENT, m.last_error());
+  EXPECT_TRUE(port.sent.empty());
+  EXPECT_FALSE(m.busy());
+  m.set_status_return_level(0);
+  EXPECT_FALSE(m.start_sync_write_then_read(x::GOAL_POSITION, IDS4, goals, 4, dxl::SYNC_READ, a, n, IDS4, 4));
+  EXPECT_EQ(dxl::ERR_NO_REPLY_AT_LEVEL, m.last_error());
+  EXPECT_TRUE(port.sent.empty());
+}

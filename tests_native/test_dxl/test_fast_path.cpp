@@ -313,6 +313,8 @@ TEST(SyncWriteInPlace, SameBytesAsTheStuffingEncoder) {
       {0x00FDFFFF, 7, 0x7FFFFFFF, 0},        // FF FF FD inside one value
       {0x7FFFFFFF, 0x7FFFFFFD, 0x7FFFFFFF, 1},  // ... and FF FF across an ID into FD
       {0x0000FDFF, 0x00FFFFFD, 0, 0x01FFFFFF},
+      {(int32_t)0xFDFFFF00u, 0x00FDFF00, 0xFDFF, (int32_t)0xFFFFFDFFu},  // high three bytes; near misses
+      {0xFD, 0xFFFD, 0xFFFFFD, (int32_t)0xFFFFFFFDu},
   };
   for (size_t c = 0; c < sizeof cases / sizeof cases[0]; ++c) {
     for (uint8_t n = 1; n <= 4; ++n) {

@@ -482,6 +482,14 @@ bool Chain::cycle_send(uint32_t now_us, const MotionOutput& out) {
   if (out.write_goals) {
     int32_t goals[PERSEUS_CHANNELS];
     for (uint8_t i = 0; i < PERSEUS_CHANNELS; ++i) goals[i] = to_bus(i, out.goal[i]);
+    // the goals and the periodic read as one transaction (one port write)
+    const uint8_t inst = fast_read() ? dxl::FAST_SYNC_READ : dxl::SYNC_READ;
+    if (master_.start_sync_write_then_read(GOAL_POSITION, cfg_.ids, goals, PERSEUS_CHANNELS, inst, kFeedbackFirst,
+                                           kFeedbackLen, cfg_.ids, PERSEUS_CHANNELS)) {
+      reading_ = true;
+      return true;
+    }
+    // refused (the last error says why): the write alone, as before, then the read
     if (master_.start_sync_write(GOAL_POSITION, cfg_.ids, goals, PERSEUS_CHANNELS)) {
       wrote = true;
       if (!master_.poll()) {

@@ -2,6 +2,7 @@
 
 #include <string.h>
 
+#include "copy_small.h"
 #include "dxl_crc.h"
 
 namespace dxl {
@@ -232,7 +233,7 @@ void Master::fill(uint8_t i, const StatusPacket& p) {
   r.id = p.id;
   r.error = p.error;
   uint16_t n = p.param_len <= MAX_REPLY_DATA ? p.param_len : MAX_REPLY_DATA;
-  memcpy(r.data, p.params, n);
+  copy_small(r.data, p.params, n);
   r.len = n;
   if (p.result() != RESULT_OK) settle(i, REPLY_SERVO_ERROR);
   else if (p.param_len != expect_len_[i]) settle(i, REPLY_MALFORMED);
@@ -575,11 +576,10 @@ bool Master::start_factory_reset(uint8_t id, uint8_t option) {
   return launch(encode_factory_reset(tx_, sizeof tx_, id, option));
 }
 
-// A byte 0xFD among the low `size` bytes of v (the bytes a value puts on the wire).
-static bool has_fd_byte(uint32_t v, uint8_t size) {
-  uint32_t x = v ^ 0xFDFDFDFDu;  // an FD byte becomes a zero byte
-  if (size < 4) x |= 0xFFFFFFFFu << (8u * size);
-  return ((x - 0x01010101u) & ~x & 0x80808080u) != 0;
+// FF FF FD among the bytes a value puts on the wire (little-endian, `size`
+// of them): only a 4-byte value can hold the whole pattern.
+static bool spells_ff_ff_fd(uint32_t v, uint8_t size) {
+  return size == 4 && ((v & 0xFFFFFFu) == 0xFDFFFFu || (v >> 8) == 0xFDFFFFu);
 }
 
 // ID list checks shared by sync and bulk: valid, distinct, not too many.
@@ -616,6 +616,13 @@ bool Master::launch_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_
   if (cached) return launch_from(req_, req_size_);
   size_t size = inst == FAST_SYNC_READ ? encode_fast_sync_read(tx_, sizeof tx_, addr, len, ids, n)
                                        : encode_sync_read(tx_, sizeof tx_, addr, len, ids, n);
+  keep_request(inst, addr, len, ids, n, tx_, size);
+  return launch(size);
+}
+
+// Keep a (Fast) Sync Read request just encoded, for the next cycles.
+void Master::keep_request(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n,
+                          const uint8_t* packet, size_t size) {
   req_size_ = 0;
   if (size > 0 && size <= sizeof req_ && n <= MAX_REPLIES) {
     req_inst_ = inst;
@@ -623,22 +630,41 @@ bool Master::launch_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_
     req_len_ = len;
     req_n_ = n;
     memcpy(req_ids_, ids, n);
-    memcpy(req_, tx_, size);
+    memcpy(req_, packet, size);
     req_size_ = (uint8_t)size;
   }
-  return launch(size);
+}
+
+// The checks of a (Fast) Sync Read; true: the request kept from the last
+// read has these arguments (its ID list was checked then).
+MasterError Master::check_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n,
+                               bool* cached) const {
+  *cached = cached_request(inst, addr, len, ids, n);
+  MasterError err = *cached ? ERR_NONE : check_id_list(ids, n, MAX_REPLIES);
+  if (err != ERR_NONE) return err;
+  if (len == 0) return ERR_BAD_ARGUMENT;
+  if (len > (inst == FAST_SYNC_READ ? MAX_FAST_DATA : MAX_REPLY_DATA))
+    return inst == FAST_SYNC_READ ? ERR_FAST_TOO_LONG : ERR_REPLY_TOO_LONG;
+  if (level_ < 1) return ERR_NO_REPLY_AT_LEVEL;
+  return ERR_NONE;
+}
+
+// Arm the replies of a checked (Fast) Sync Read, after arm().
+void Master::expect_read(uint8_t inst, uint16_t len, const uint8_t* ids, uint8_t n) {
+  if (inst == FAST_SYNC_READ) {
+    fast_ = true;
+    fast_dec_.arm(len, n);
+  }
+  for (uint8_t i = 0; i < n; ++i) expect(ids[i], len);
 }
 
 bool Master::start_sync_read(uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n) {
   if (!precheck()) return false;
-  const bool cached = cached_request(SYNC_READ, addr, len, ids, n);
-  MasterError err = cached ? ERR_NONE : check_id_list(ids, n, MAX_REPLIES);
+  bool cached;
+  MasterError err = check_read(SYNC_READ, addr, len, ids, n, &cached);
   if (err != ERR_NONE) return refuse(err);
-  if (len == 0) return refuse(ERR_BAD_ARGUMENT);
-  if (len > MAX_REPLY_DATA) return refuse(ERR_REPLY_TOO_LONG);
-  if (level_ < 1) return refuse(ERR_NO_REPLY_AT_LEVEL);
   arm();
-  for (uint8_t i = 0; i < n; ++i) expect(ids[i], len);
+  expect_read(SYNC_READ, len, ids, n);
   return launch_read(SYNC_READ, addr, len, ids, n, cached);
 }
 
@@ -648,16 +674,11 @@ bool Master::start_fast_sync_read(const Entry& e, const uint8_t* ids, uint8_t n)
 
 bool Master::start_fast_sync_read(uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n) {
   if (!precheck()) return false;
-  const bool cached = cached_request(FAST_SYNC_READ, addr, len, ids, n);
-  MasterError err = cached ? ERR_NONE : check_id_list(ids, n, MAX_REPLIES);
+  bool cached;
+  MasterError err = check_read(FAST_SYNC_READ, addr, len, ids, n, &cached);
   if (err != ERR_NONE) return refuse(err);
-  if (len == 0) return refuse(ERR_BAD_ARGUMENT);
-  if (len > MAX_FAST_DATA) return refuse(ERR_FAST_TOO_LONG);
-  if (level_ < 1) return refuse(ERR_NO_REPLY_AT_LEVEL);
   arm();
-  fast_ = true;
-  fast_dec_.arm(len, n);
-  for (uint8_t i = 0; i < n; ++i) expect(ids[i], len);
+  expect_read(FAST_SYNC_READ, len, ids, n);
   return launch_read(FAST_SYNC_READ, addr, len, ids, n, cached);
 }
 
@@ -675,6 +696,45 @@ bool Master::start_sync_write(uint16_t addr, uint16_t len, const uint8_t* ids,
 bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t* values,
                               uint8_t n) {
   if (!precheck()) return false;
+  size_t size;
+  if (!encode_typed_sync_write(e, ids, values, n, &size)) return false;
+  arm();
+  return launch(size);
+}
+
+// The goals and the periodic read in one go: the typed Sync Write, and the
+// (Fast) Sync Read right behind it on the line (a broadcast write has no
+// reply, so the read's replies are the transaction's). One launch, one
+// port write, one poll a cycle instead of two of each.
+bool Master::start_sync_write_then_read(const Entry& e, const uint8_t* ids, const int32_t* values, uint8_t n,
+                                        uint8_t read_inst, uint16_t addr, uint16_t len, const uint8_t* rids,
+                                        uint8_t rn) {
+  if (!precheck()) return false;
+  if (read_inst != SYNC_READ && read_inst != FAST_SYNC_READ) return refuse(ERR_BAD_ARGUMENT);
+  bool cached;
+  MasterError err = check_read(read_inst, addr, len, rids, rn, &cached);
+  if (err != ERR_NONE) return refuse(err);
+  size_t size;
+  if (!encode_typed_sync_write(e, ids, values, n, &size)) return false;
+  size_t rsize = 0;
+  if (cached && size + req_size_ <= sizeof tx_) {
+    copy_small(tx_ + size, req_, req_size_);
+    rsize = req_size_;
+  } else {
+    rsize = read_inst == FAST_SYNC_READ ? encode_fast_sync_read(tx_ + size, sizeof tx_ - size, addr, len, rids, rn)
+                                        : encode_sync_read(tx_ + size, sizeof tx_ - size, addr, len, rids, rn);
+    if (rsize == 0) return refuse(ERR_DOES_NOT_FIT);
+    keep_request(read_inst, addr, len, rids, rn, tx_ + size, rsize);
+  }
+  arm();
+  expect_read(read_inst, len, rids, rn);
+  return launch(size + rsize);
+}
+
+// The typed Sync Write's packet into tx_ (*size bytes); false: refused (last_error()).
+bool Master::encode_typed_sync_write(const Entry& e, const uint8_t* ids, const int32_t* values, uint8_t n,
+                                     size_t* size) {
+  *size = 0;
   if (!e.writable) return refuse(ERR_READ_ONLY);
   const bool same =
       ids && wr_n_ != 0 && n == wr_n_ && e.address == wr_addr_ && e.size == wr_size_ && same_ids(wr_ids_, ids, n);
@@ -683,7 +743,6 @@ bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t*
   if (!values) return refuse(ERR_BAD_ARGUMENT);
   for (uint8_t i = 0; i < n; ++i)
     if (!value_fits(e, values[i])) return refuse(ERR_VALUE_RANGE);
-  arm();
   // The goals of every control cycle: built in place, unless FF FF FD turns
   // up in the parameters (then the writer below inserts the stuffing).
   const size_t plen = 4u + (size_t)n * (1u + e.size);
@@ -694,17 +753,16 @@ bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t*
     p[2] = e.size;
     p[3] = 0;
     uint8_t* q = p + 4;
-    // FF FF FD can only end at an FD: IDs never are one (at most 252), so
-    // look for the pattern only when a value or the address has one
-    bool fd = p[1] == 0xFD;
+    // FF FF FD cannot reach across an ID (at most 252: never FF nor FD) nor
+    // start before the address (the instruction byte is 0x83): it lies
+    // inside one value, or is an address of FFFF with a size of FD
+    bool pattern = p[0] == 0xFF && p[1] == 0xFF && p[2] == 0xFD;
     for (uint8_t i = 0; i < n; ++i) {
       *q++ = ids[i];
       put_value(e, values[i], q);
       q += e.size;
-      fd = fd || has_fd_byte((uint32_t)values[i], e.size);
+      pattern = pattern || spells_ff_ff_fd((uint32_t)values[i], e.size);
     }
-    bool pattern = false;
-    for (size_t k = 2; fd && k < plen && !pattern; ++k) pattern = p[k] == 0xFD && p[k - 1] == 0xFF && p[k - 2] == 0xFF;
     if (!pattern) {
       const uint8_t head[8] = {0xFF, 0xFF, 0xFD, 0x00, BROADCAST_ID, (uint8_t)((plen + 3) & 0xFF),
                                (uint8_t)((plen + 3) >> 8), SYNC_WRITE};
@@ -722,7 +780,8 @@ bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t*
       const uint16_t crc = crc16(wr_head_crc_, tx_ + 12, plen - 4);
       tx_[8 + plen] = (uint8_t)(crc & 0xFF);
       tx_[9 + plen] = (uint8_t)(crc >> 8);
-      return launch(10 + plen);
+      *size = 10 + plen;
+      return true;
     }
   }
   PacketWriter w(tx_, sizeof tx_);
@@ -735,7 +794,12 @@ bool Master::start_sync_write(const Entry& e, const uint8_t* ids, const int32_t*
     w.put(ids[i]);
     w.put_block(bytes, e.size);
   }
-  return launch(w.finish());
+  *size = w.finish();
+  if (*size == 0) {
+    n_ = 0;  // as launch() of nothing: no replies left from before
+    return refuse(ERR_DOES_NOT_FIT);
+  }
+  return true;
 }
 
 bool Master::start_bulk_read(const BulkReadItem* items, uint8_t n) {

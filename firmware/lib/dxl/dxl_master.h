@@ -116,6 +116,12 @@ class Master {
   bool start_sync_write(const Entry& e, const uint8_t* ids, const int32_t* values, uint8_t n);
   bool start_sync_write(uint16_t addr, uint16_t len, const uint8_t* ids, const uint8_t* data,
                         uint8_t n);
+  // The typed Sync Write and, right behind it in one transaction, a Sync
+  // Read (read_inst SYNC_READ) or Fast Sync Read of addr/len from rids: the
+  // periodic exchange of a control cycle. Its replies are the read's.
+  bool start_sync_write_then_read(const Entry& e, const uint8_t* ids, const int32_t* values, uint8_t n,
+                                  uint8_t read_inst, uint16_t addr, uint16_t len, const uint8_t* rids,
+                                  uint8_t rn);
   bool start_bulk_read(const BulkReadItem* items, uint8_t n);
   bool start_bulk_write(const BulkWriteItem* items, uint8_t n);
 
@@ -168,6 +174,13 @@ class Master {
                         uint16_t len);
   bool cached_request(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n) const;
   bool launch_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n, bool cached);
+  MasterError check_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n,
+                         bool* cached) const;
+  void expect_read(uint8_t inst, uint16_t len, const uint8_t* ids, uint8_t n);
+  void keep_request(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n,
+                    const uint8_t* packet, size_t size);
+  bool encode_typed_sync_write(const Entry& e, const uint8_t* ids, const int32_t* values, uint8_t n,
+                               size_t* size);
   bool start_bare(uint8_t inst, uint8_t id);
 
   Port& port_;
