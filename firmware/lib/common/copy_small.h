@@ -17,7 +17,14 @@ inline void copy_small(uint8_t* d, const uint8_t* s, size_t n) {
     memcpy(&w, s + k, 4);
     memcpy(d + k, &w, 4);
   }
-  for (; k < n; ++k) d[k] = s[k];
+  // the last 0..3 bytes without a loop (a byte loop becomes a memcpy call again)
+  if (n - k >= 2) {
+    uint16_t h;
+    memcpy(&h, s + k, 2);
+    memcpy(d + k, &h, 2);
+    k += 2;
+  }
+  if (k < n) d[k] = s[k];
 }
 
 #endif

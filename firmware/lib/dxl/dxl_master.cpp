@@ -362,15 +362,27 @@ bool Master::take_fast_in_order(uint32_t now) {
     const uint8_t* sec = fast_dec_.whole_section(i);
     if (!sec || early_[i] || replies_[i].id != sec[1]) return false;
   }
-  StatusPacket p;
-  p.param_len = fast_dec_.data_len();
-  for (uint8_t i = 0; i < n_; ++i) {
-    const uint8_t* sec = fast_dec_.whole_section(i);
-    p.error = sec[0];
-    p.id = sec[1];
-    p.params = sec + 2;
-    fill(i, p);
+  // fill() for each, in line: every section has the length asked for
+  // (expect_len_), so each is OK or a servo error
+  const uint16_t len = fast_dec_.data_len() <= MAX_REPLY_DATA ? fast_dec_.data_len() : MAX_REPLY_DATA;
+  const uint8_t* sec = fast_dec_.whole_section(0);
+  uint32_t ok = 0;
+  for (uint8_t i = 0; i < n_; ++i, sec += (size_t)fast_dec_.data_len() + 4u) {
+    Reply& r = replies_[i];
+    r.id = sec[1];
+    r.error = sec[0];
+    copy_small(r.data, sec + 2, len);
+    r.len = len;
+    if (expect_len_[i] != len) {
+      settle(i, (sec[0] & ERROR_RESULT_MASK) != RESULT_OK ? REPLY_SERVO_ERROR : REPLY_MALFORMED);
+    } else if ((sec[0] & ERROR_RESULT_MASK) != RESULT_OK) {
+      settle(i, REPLY_SERVO_ERROR);
+    } else {
+      r.status = REPLY_OK;
+      ++ok;
+    }
   }
+  stats_.replies_ok += ok;
   cur_ = n_;
   ref_ = now;
   slot_fault_ = REPLY_PENDING;

@@ -173,12 +173,14 @@ Executor::Executor()
       planned_us_(0),
       next_wp_(0),
       goal_on_bus_(false),
+      lag_ok_(false),
       write_(false),
       cycle_no_(0),
       dropped_base_(0) {
   motion_default_settings(&cfg_);
   traj_cursor_reset(&cursor_);
   history_.clear();
+  lag_ok_ = false;
   memset(goal_, 0, sizeof(goal_));
   memset(&summary_, 0, sizeof(summary_));
   summary_.fail_channel = MOTION_CHANNEL_NONE;
@@ -279,6 +281,7 @@ bool Executor::start(const Trajectory& t, MotionMode m, const ChainFeedback& fb,
   traj_cursor_reset(&cursor_);
   next_wp_ = 0;
   history_.clear();
+  lag_ok_ = false;
   stall_.clear();
   write_ = false;
   cycle_no_ = 0;
@@ -337,6 +340,7 @@ void Executor::cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out
     }
     if (fb.fresh) {
       last_fresh_us_ = now_us;
+      lag_ok_ = history_.get(cfg_.tracking_lag_cycles, lag_goal_);
     } else {
       summary_.stale_cycles++;
     }
@@ -515,10 +519,9 @@ bool Executor::check_tracking(uint32_t now_us, const ChainFeedback& fb) {
     if ((int32_t)(now_us - tracking_resume_us_) < 0) return false;
     tracking_paused_ = false;
   }
-  uint16_t reference[PERSEUS_CHANNELS];
-  if (!history_.get(cfg_.tracking_lag_cycles, reference)) return false;
+  if (!lag_ok_) return false;
   uint8_t channel;
-  uint16_t error = motion_tracking_error(fb, reference, &channel);
+  uint16_t error = motion_tracking_error(fb, lag_goal_, &channel);
   if (channel == MOTION_CHANNEL_NONE) return false;
   if (error > summary_.max_tracking_error || summary_.max_tracking_channel == MOTION_CHANNEL_NONE) {
     summary_.max_tracking_error = error;
@@ -535,10 +538,9 @@ bool Executor::check_stall(uint32_t now_us, const ChainFeedback& fb) {
   // against the same delayed goal as the tracking check, in every mode: a
   // step's goal is far ahead too, but a horn that follows it moves
   if (!fb.fresh) return false;
-  uint16_t reference[PERSEUS_CHANNELS];
-  if (!history_.get(cfg_.tracking_lag_cycles, reference)) return false;
+  if (!lag_ok_) return false;
   int32_t current_ma = 0;
-  uint8_t channel = stall_.update(now_us, fb, reference, cfg_, &current_ma);
+  uint8_t channel = stall_.update(now_us, fb, lag_goal_, cfg_, &current_ma);
   if (channel == MOTION_CHANNEL_NONE) return false;
   fail(now_us, fb, CAUSE_STALL, channel, current_ma);
   return true;

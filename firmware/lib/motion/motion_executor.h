@@ -128,6 +128,10 @@ class Executor {
   uint16_t next_wp_;            // smooth: next waypoint time to pass; step: waypoint commanded
   bool goal_on_bus_;            // step: waypoint next_wp_'s goal has been written at least once
   GoalHistory history_;
+  // The goal of tracking_lag_cycles ago, which the stall and tracking checks
+  // both judge against: read from history_ once a cycle (lag_ok_: there was one).
+  uint16_t lag_goal_[PERSEUS_CHANNELS];
+  bool lag_ok_;
   StallWatch stall_;
   uint16_t goal_[PERSEUS_CHANNELS];   // goals of this cycle (or the last written)
   bool write_;                  // write goal_ this cycle
