@@ -10,8 +10,11 @@ mkdir -p "$out/obj"
 
 CXX=arm-none-eabi-g++
 CPUFLAGS=(-mcpu=cortex-m3 -mthumb)
+# link-time optimisation, as platformio.ini builds the Due (fat objects: an
+# archive or link without the LTO plugin still gets ordinary code)
+LTOFLAGS=(-flto -ffat-lto-objects)
 CXXFLAGS=("${CPUFLAGS[@]}" -std=gnu++11 -fno-exceptions -fno-rtti -fno-threadsafe-statics
-          -O2 -ffunction-sections -fdata-sections -Wall -Wextra -Werror)
+          -O2 "${LTOFLAGS[@]}" -ffunction-sections -fdata-sections -Wall -Wextra -Werror)
 includes=()
 for d in "$top"/firmware/lib/*/; do includes+=(-I "${d%/}"); done
 
@@ -31,7 +34,7 @@ done
 for p in "${pids[@]}"; do wait "$p"; done
 
 elf="$out/perseus-m3.elf"
-"$CXX" "${CPUFLAGS[@]}" --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections \
+"$CXX" "${CPUFLAGS[@]}" -O2 -flto=auto --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections \
   -T "$top/tests_native/m3_image/sam3x8e.ld" -Wl,-Map="$out/perseus-m3.map" \
   "${objs[@]}" -lm -o "$elf" -Wl,--trace > "$out/link.trace"
 

@@ -75,12 +75,17 @@ def image_flags(root=ROOT):
     """CPU and C++ flags of the Due size image (scripts/m3_image.sh)."""
     script = os.path.join(root, "scripts", "m3_image.sh")
     cpu = _bash_array(script, "CPUFLAGS")
+    lto = _bash_array(script, "LTOFLAGS")
     cxx = []
     for w in _bash_array(script, "CXXFLAGS"):
-        cxx += cpu if w == "${CPUFLAGS[@]}" else [w]
+        cxx += cpu if w == "${CPUFLAGS[@]}" else (lto if w == "${LTOFLAGS[@]}" else [w])
     if "-mcpu=cortex-m3" not in cxx or not ({"-Os", "-O2"} & set(cxx)):
         raise M3Error("unexpected flags in %s: %s" % (script, " ".join(cxx)))
     return cpu, cxx
+
+
+def _is_lto(flag):
+    return flag.startswith("-flto") or flag == "-ffat-lto-objects"
 
 
 def _sources(root):
@@ -140,7 +145,10 @@ def build(root=ROOT, out=None, jobs=2, log=None):
             obj = theirs
         objs.append(obj)
         if obj != theirs and _stale(obj, obj[:-2] + ".d", stamp):
-            jobs_list.append(["arm-none-eabi-g++"] + cxx + includes + ["-MD", "-MF", obj[:-2] + ".d", "-c", src,
+            # the bench's own code stays out of link-time optimisation: the host
+            # reads its variables (bench_now_lo, ...) by name
+            flags = [w for w in cxx if not _is_lto(w)] if os.sep + "m3_bench" + os.sep in src else cxx
+            jobs_list.append(["arm-none-eabi-g++"] + flags + includes + ["-MD", "-MF", obj[:-2] + ".d", "-c", src,
                                                                        "-o", obj])
 
     def compile_one(cmd):
@@ -156,7 +164,8 @@ def build(root=ROOT, out=None, jobs=2, log=None):
     elf = os.path.join(out, "perseus-m3-bench.elf")
     ld = os.path.join(root, "tests_native", "m3_bench", "bench.ld")
     if not os.path.exists(elf) or any(os.path.getmtime(o) > os.path.getmtime(elf) for o in objs + [ld]):
-        cmd = (["arm-none-eabi-g++"] + cpu + ["--specs=nano.specs", "--specs=nosys.specs", "-Wl,--gc-sections",
+        lto = ["-O2", "-flto=auto"] if any(_is_lto(w) for w in cxx) else []
+        cmd = (["arm-none-eabi-g++"] + cpu + lto + ["--specs=nano.specs", "--specs=nosys.specs", "-Wl,--gc-sections",
                                                "-T", ld, "-Wl,-Map=" + elf[:-4] + ".map"] + objs + ["-lm", "-o", elf])
         p = subprocess.run(cmd, capture_output=True, text=True)
         if p.returncode != 0:

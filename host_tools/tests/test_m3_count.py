@@ -22,10 +22,12 @@ def test_flags_are_the_size_images():
     cpu, cxx = m3emu.image_flags()
     text = open(os.path.join(ROOT, "scripts", "m3_image.sh")).read()
     line = re.search(r"^CXXFLAGS=\((.*?)\)\s*$", text, re.M | re.S).group(1)
+    lto = re.search(r"^LTOFLAGS=\((.*?)\)\s*$", text, re.M | re.S).group(1).split()
     for word in line.split():
-        if word != '"${CPUFLAGS[@]}"':
+        if word not in ('"${CPUFLAGS[@]}"', '"${LTOFLAGS[@]}"'):
             assert word in cxx
     assert cpu == ["-mcpu=cortex-m3", "-mthumb"] and cxx[:2] == cpu
+    assert lto and all(w in cxx for w in lto)  # the bench image is link-time optimised as the Due is
 
 
 def test_cost_model_reads_thumb2_mnemonics():

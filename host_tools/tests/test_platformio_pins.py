@@ -93,3 +93,21 @@ def test_due_build_and_the_m3_images_share_one_optimisation_level():
     script = open(os.path.join(ROOT, "scripts", "m3_image.sh")).read()
     flags = re.search(r"^CXXFLAGS=\((.*?)\)\s*$", script, re.M | re.S).group(1).split()
     assert "-O2" in flags and "-Os" not in flags
+
+
+def test_due_build_and_the_m3_images_share_link_time_optimisation():
+    # the same for LTO: the Due compiles fat LTO objects and links with
+    # -flto (scripts/pio_lto.py), and so do the m3 images
+    cp = ini()
+    due = cp["env:due"]
+    assert {"-flto", "-ffat-lto-objects"} <= set(due["build_flags"].split())
+    assert "scripts/pio_lto.py" in due["extra_scripts"].split()
+    assert "${env.extra_scripts}" in due["extra_scripts"].split()  # the version script kept
+    lto = open(os.path.join(ROOT, "scripts", "pio_lto.py")).read()
+    assert re.search(r"LINKFLAGS=\[[^]]*\"-flto\"", lto) and '"-O2"' in lto
+    script = open(os.path.join(ROOT, "scripts", "m3_image.sh")).read()
+    lflags = re.search(r"^LTOFLAGS=\((.*?)\)\s*$", script, re.M | re.S).group(1).split()
+    assert {"-flto", "-ffat-lto-objects"} <= set(lflags)
+    cflags = re.search(r"^CXXFLAGS=\((.*?)\)\s*$", script, re.M | re.S).group(1).split()
+    assert '"${LTOFLAGS[@]}"' in cflags
+    assert re.search(r'^"\$CXX" .*-flto', script, re.M), "the m3 image links with -flto"
