@@ -2,6 +2,7 @@
 
 #include <string.h>
 
+#include "copy_small.h"
 #include "dxl_crc.h"
 
 namespace dxl {
@@ -236,7 +237,7 @@ size_t StatusDecoder::take_whole(const uint8_t* buf, size_t n) {
   const uint16_t crc = crc16(0, buf, total - 2);
   if (crc != (uint16_t)(buf[total - 2] | (buf[total - 1] << 8))) return 0;
   for (int i = 0; i < 4; ++i) head_[i + 4] = buf[i + 4];
-  memcpy(params_, body + 1, params);
+  copy_small(params_, body + 1, params);  // the feedback of every cycle: no memcpy call
   error_ = body[0];
   param_len_ = params;
   packet_.id = id;
