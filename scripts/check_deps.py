@@ -76,8 +76,14 @@ def depfiles(obj_dir):
     return paths
 
 
+# What link-time optimisation compiles during the link itself (lto-wrapper's
+# ltrans objects in the temporary directory): made by the build, read back by
+# the linker, owned by no package and needed by none.
+LTO_TEMP = re.compile(r"\.ltrans\d*\.ltrans\.o$|\.ltrans_args$|\.lto_wrapper_args$")
+
+
 def link_trace(path):
-    """Files the linker opened (ld --trace output)."""
+    """Files the linker opened (ld --trace output), LTO's own temporaries left out."""
     if not os.path.exists(path):
         fail("no link trace %s (build it first: make test builds it)" % path)
     paths = set()
@@ -89,7 +95,7 @@ def link_trace(path):
                 paths.add(m.group(1))
             for inner in re.findall(r"\((/[^()]+)\)", line):
                 paths.add(inner)
-    return paths
+    return {p for p in paths if not LTO_TEMP.search(p)}
 
 
 def ldd(exe):
