@@ -227,17 +227,41 @@ void Master::settle(uint8_t i, ReplyStatus s) {
   }
 }
 
-// Copy a decoded packet into reply i and judge it.
-void Master::fill(uint8_t i, const StatusPacket& p) {
+// Copy a reply into slot i and judge it: a servo error, a length not asked
+// for, or OK (the usual case, counted without settle()'s switch).
+inline void Master::fill_slot(uint8_t i, uint8_t id, uint8_t error, const uint8_t* params, uint16_t param_len) {
   Reply& r = replies_[i];
-  r.id = p.id;
-  r.error = p.error;
-  uint16_t n = p.param_len <= MAX_REPLY_DATA ? p.param_len : MAX_REPLY_DATA;
-  copy_small(r.data, p.params, n);
+  r.id = id;
+  r.error = error;
+  const uint16_t n = param_len <= MAX_REPLY_DATA ? param_len : MAX_REPLY_DATA;
+  copy_small(r.data, params, n);
   r.len = n;
-  if (p.result() != RESULT_OK) settle(i, REPLY_SERVO_ERROR);
-  else if (p.param_len != expect_len_[i]) settle(i, REPLY_MALFORMED);
-  else settle(i, REPLY_OK);
+  if ((error & ERROR_RESULT_MASK) != RESULT_OK) {
+    settle(i, REPLY_SERVO_ERROR);
+  } else if (param_len != expect_len_[i]) {
+    settle(i, REPLY_MALFORMED);
+  } else {
+    r.status = REPLY_OK;
+    ++stats_.replies_ok;
+  }
+}
+
+// Copy a decoded packet into reply i and judge it.
+void Master::fill(uint8_t i, const StatusPacket& p) { fill_slot(i, p.id, p.error, p.params, p.param_len); }
+
+// A whole status packet just decoded, if it is the reply whose turn it is
+// (the usual case of a Sync Read): answered() without the search; false
+// (nothing done) for anything else, which on_event() then takes.
+bool Master::take_in_turn(uint32_t now) {
+  const StatusPacket& p = decoder_.packet();
+  if (!busy_ || !tx_complete_ || any_id_ || cur_ >= n_ || replies_[cur_].id != p.id || early_[cur_]) return false;
+  fill_slot(cur_, p.id, p.error, p.params, p.param_len);
+  ++cur_;
+  ref_ = now;
+  slot_fault_ = REPLY_PENDING;
+  if (cur_ < n_ && early_[cur_]) take_early(now);
+  if (cur_ == n_) finish(now);
+  return true;
 }
 
 // React to one decoder event while a transaction is under way.
@@ -362,27 +386,9 @@ bool Master::take_fast_in_order(uint32_t now) {
     const uint8_t* sec = fast_dec_.whole_section(i);
     if (!sec || early_[i] || replies_[i].id != sec[1]) return false;
   }
-  // fill() for each, in line: every section has the length asked for
-  // (expect_len_), so each is OK or a servo error
-  const uint16_t len = fast_dec_.data_len() <= MAX_REPLY_DATA ? fast_dec_.data_len() : MAX_REPLY_DATA;
+  const uint16_t len = fast_dec_.data_len();
   const uint8_t* sec = fast_dec_.whole_section(0);
-  uint32_t ok = 0;
-  for (uint8_t i = 0; i < n_; ++i, sec += (size_t)fast_dec_.data_len() + 4u) {
-    Reply& r = replies_[i];
-    r.id = sec[1];
-    r.error = sec[0];
-    copy_small(r.data, sec + 2, len);
-    r.len = len;
-    if (expect_len_[i] != len) {
-      settle(i, (sec[0] & ERROR_RESULT_MASK) != RESULT_OK ? REPLY_SERVO_ERROR : REPLY_MALFORMED);
-    } else if ((sec[0] & ERROR_RESULT_MASK) != RESULT_OK) {
-      settle(i, REPLY_SERVO_ERROR);
-    } else {
-      r.status = REPLY_OK;
-      ++ok;
-    }
-  }
-  stats_.replies_ok += ok;
+  for (uint8_t i = 0; i < n_; ++i, sec += (size_t)len + 4u) fill_slot(i, sec[1], sec[0], sec + 2, len);
   cur_ = n_;
   ref_ = now;
   slot_fault_ = REPLY_PENDING;
@@ -452,7 +458,7 @@ bool Master::poll() {
       } else {
         size_t used = chunk[i] == 0xFF ? decoder_.take_whole(chunk + i, k - i) : 0;
         if (used) {
-          on_event(StatusDecoder::PACKET, now);
+          if (!take_in_turn(now)) on_event(StatusDecoder::PACKET, now);
           i += used;
         } else {
           on_event(decoder_.feed(chunk[i++]), now);

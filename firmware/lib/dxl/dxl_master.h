@@ -167,6 +167,8 @@ class Master {
   void on_fast(FastReplyDecoder::Event ev, uint32_t now);
   void answered(uint8_t j, const StatusPacket& p, uint32_t now);
   void fill(uint8_t i, const StatusPacket& p);
+  void fill_slot(uint8_t i, uint8_t id, uint8_t error, const uint8_t* params, uint16_t param_len);
+  bool take_in_turn(uint32_t now);
   void settle(uint8_t i, ReplyStatus s);
   uint32_t deadline(uint8_t i) const;
   void finish(uint32_t now);
