@@ -489,3 +489,34 @@ TEST_F(FastTest, SyncWriteThenReadRefusesEitherHalfsBadArguments) {
   EXPECT_EQ(dxl::ERR_NO_REPLY_AT_LEVEL, m.last_error());
   EXPECT_TRUE(port.sent.empty());
 }
+
+// A port that takes the pair a few bytes at a time: the rest goes out on
+// later polls, the replies are awaited only once the last byte is out, and
+// they are the read's. A port that stops taking bytes times the whole
+// exchange out, every slot a time-out, the stall named.
+TEST_F(FastTest, SyncWriteThenReadFinishesAPartialWriteAndTimesOutAStall) {
+  const int32_t goals[4] = {10, 20, 30, 40};
+  const uint16_t a = x::PRESENT_POSITION.address, n = x::PRESENT_POSITION.size;
+  port.tx_room = 20;
+  ASSERT_TRUE(m.start_sync_write_then_read(x::GOAL_POSITION, IDS4, goals, 4, dxl::FAST_SYNC_READ, a, n, IDS4, 4));
+  EXPECT_EQ(20u, port.sent.size());
+  port.tx_room = 20;
+  EXPECT_FALSE(poll_at(300));
+  EXPECT_EQ(40u, port.sent.size());
+  port.tx_room = SIZE_MAX;
+  EXPECT_FALSE(poll_at(600));
+  EXPECT_EQ(34u + 18u, port.sent.size());  // the 34-byte Sync Write and the 18-byte request
+  port.arrive(700, fast_status(four(500), 4));
+  EXPECT_TRUE(poll_at(700));
+  ASSERT_TRUE(m.all_ok());
+  EXPECT_EQ(503, m.reply(3).value(x::PRESENT_POSITION));
+
+  port.sent.clear();
+  port.tx_room = 10;
+  ASSERT_TRUE(m.start_sync_write_then_read(x::GOAL_POSITION, IDS4, goals, 4, dxl::FAST_SYNC_READ, a, n, IDS4, 4));
+  port.tx_room = 0;
+  EXPECT_FALSE(poll_at(800));
+  EXPECT_TRUE(poll_at(800 + 1000 + DXL_TX_STALL_US));
+  EXPECT_EQ(dxl::ERR_TX_STALLED, m.last_error());
+  for (uint8_t i = 0; i < 4; ++i) EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(i).status);
+}
