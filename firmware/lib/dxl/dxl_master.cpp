@@ -653,8 +653,9 @@ void Master::keep_request(uint8_t inst, uint16_t addr, uint16_t len, const uint8
   }
 }
 
-// The checks of a (Fast) Sync Read; true: the request kept from the last
-// read has these arguments (its ID list was checked then).
+// The checks of a (Fast) Sync Read (ERR_NONE: it may go out); *cached: the
+// request kept from the last read has these arguments (its ID list was
+// checked then).
 MasterError Master::check_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n,
                                bool* cached) const {
   *cached = cached_request(inst, addr, len, ids, n);
