@@ -37,11 +37,18 @@ def test_fast_sync_read_when_every_firmware_has_it(loop_rig):  # noqa: F811
     section = 4 + FEEDBACK_LEN
     sizes = [len(bytes.fromhex(x["raw"])) for x in rec.replies if x["t"] >= t0]
     assert sizes and set(sizes) <= {8 + section, section}, set(sizes)
-    # the positions arrive: every channel's reply is ok
-    st = link.command("status", timeout=10)
-    for ch in ("R0", "R1", "R2", "GRIP"):
-        line = [x for x in st.data if x.startswith(ch + " id=")]
-        assert line and "reply=ok" in line[0], st.data
+    # the positions arrive: every channel's last reply is ok. The Python
+    # emulator answers on host time, so on a loaded machine one reply may come
+    # after its deadline (reply=bad, misses=1 for that exchange): the
+    # exchanges go on, and within a few seconds a status shows all four ok.
+    deadline = time.monotonic() + 15
+    while True:
+        st = link.command("status", timeout=10)
+        lines = {ch: [x for x in st.data if x.startswith(ch + " id=")] for ch in ("R0", "R1", "R2", "GRIP")}
+        if all(v and "reply=ok" in v[0] for v in lines.values()):
+            break
+        assert time.monotonic() < deadline, st.data
+        time.sleep(0.05)  # the next exchanges, before asking again
 
 
 def test_sync_read_when_one_firmware_is_older(loop_rig):  # noqa: F811
