@@ -678,13 +678,18 @@ void Master::expect_read(uint8_t inst, uint16_t len, const uint8_t* ids, uint8_t
 }
 
 bool Master::start_sync_read(uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n) {
+  return start_group_read(SYNC_READ, addr, len, ids, n);
+}
+
+// A Sync Read or Fast Sync Read (inst): checked, its replies armed, sent.
+bool Master::start_group_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n) {
   if (!precheck()) return false;
   bool cached;
-  MasterError err = check_read(SYNC_READ, addr, len, ids, n, &cached);
+  MasterError err = check_read(inst, addr, len, ids, n, &cached);
   if (err != ERR_NONE) return refuse(err);
   arm();
-  expect_read(SYNC_READ, len, ids, n);
-  return launch_read(SYNC_READ, addr, len, ids, n, cached);
+  expect_read(inst, len, ids, n);
+  return launch_read(inst, addr, len, ids, n, cached);
 }
 
 bool Master::start_fast_sync_read(const Entry& e, const uint8_t* ids, uint8_t n) {
@@ -692,13 +697,7 @@ bool Master::start_fast_sync_read(const Entry& e, const uint8_t* ids, uint8_t n)
 }
 
 bool Master::start_fast_sync_read(uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n) {
-  if (!precheck()) return false;
-  bool cached;
-  MasterError err = check_read(FAST_SYNC_READ, addr, len, ids, n, &cached);
-  if (err != ERR_NONE) return refuse(err);
-  arm();
-  expect_read(FAST_SYNC_READ, len, ids, n);
-  return launch_read(FAST_SYNC_READ, addr, len, ids, n, cached);
+  return start_group_read(FAST_SYNC_READ, addr, len, ids, n);
 }
 
 bool Master::start_sync_write(uint16_t addr, uint16_t len, const uint8_t* ids,

@@ -175,6 +175,7 @@ class Master {
   bool start_write_like(uint8_t inst, uint8_t id, uint16_t addr, const uint8_t* data,
                         uint16_t len);
   bool cached_request(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n) const;
+  bool start_group_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n);
   bool launch_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n, bool cached);
   MasterError check_read(uint8_t inst, uint16_t addr, uint16_t len, const uint8_t* ids, uint8_t n,
                          bool* cached) const;

@@ -78,11 +78,6 @@ Cubic hermite(const Waypoint& a, const Waypoint& b, uint8_t ch, float m0, float 
   return q;
 }
 
-// The cubic of channel ch on segment seg (seg+1 < count), from its end tangents.
-Cubic cubic_from(const Trajectory& t, uint16_t seg, uint8_t ch, float m0, float m1) {
-  return hermite(t.wp[seg], t.wp[seg + 1], ch, m0, m1);
-}
-
 // The Hermite cubic of channel ch on the window's segment w[1] .. w[2] (w[2] not null).
 Cubic cubic_w(const TrajWindow& w, uint8_t ch) {
   const Waypoint& a = *w.w[1];
@@ -92,7 +87,7 @@ Cubic cubic_w(const TrajWindow& w, uint8_t ch) {
 
 // The Hermite cubic of channel ch on segment seg (seg+1 < count).
 Cubic cubic_of(const Trajectory& t, uint16_t seg, uint8_t ch) {
-  return cubic_from(t, seg, ch, tangent_of(t, seg, ch), tangent_of(t, seg + 1, ch));
+  return hermite(t.wp[seg], t.wp[seg + 1], ch, tangent_of(t, seg, ch), tangent_of(t, seg + 1, ch));
 }
 
 // The segment holding t_ms1000 (us): the last k with t_k <= t, k < count-1.
