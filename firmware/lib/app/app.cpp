@@ -463,9 +463,9 @@ void App::control_cycle() {
   // send-first order below): a stop, or a link fault the fresh feedback shows.
   // (the executor is handed the verdict: it would judge the same feedback again)
   MotionLinkVerdict link;
-  const bool judged = executor_.running() && fb.fresh;
+  const bool judged = executor_.cycle_running() && fb.fresh;
   if (judged) link.cause = motion_link_fault(fb, executor_.settings().max_missed, &link.channel, &link.detail);
-  bool stopping = executor_.running() && (stop_now || (judged && link.cause != CAUSE_NONE));
+  bool stopping = executor_.cycle_running() && (stop_now || (judged && link.cause != CAUSE_NONE));
   if (stop_now) {
     executor_.stop(t0);
     if (pending_run_) {
@@ -504,7 +504,7 @@ void App::control_cycle() {
   fit_period_to_read();
   MotionOutput out;
   TelemetrySample sample;
-  uint8_t before = executor_.phase();
+  uint8_t before = executor_.cycle_phase();
   bool computed = false;
   if (stopping) {
     executor_.cycle(t0, fb, &out, &sample, judged ? &link : nullptr);
@@ -532,7 +532,7 @@ void App::control_cycle() {
   memcpy(sample.goal, last_goal_, sizeof sample.goal);
   sample.sent = sent ? 1 : 0;
   // a full queue counts the sample (dropped()): the run log then says it lost this cycle
-  if (executor_.running() || executor_.phase() != before) telemetry_.push(sample);
+  if (executor_.cycle_running() || executor_.cycle_phase() != before) telemetry_.push(sample);
 
   MotionEvent e;
   while (executor_.poll_event(&e)) {
@@ -553,7 +553,7 @@ void App::control_request(const ControlRequest& r) {
   memset(&n, 0, sizeof n);
   if (r.kind == REQ_RUN) {
     const char* reason = nullptr;
-    if (executor_.running()) {
+    if (executor_.cycle_running()) {
       reason = "a run is in progress";
     } else if (chain_.job_running()) {
       reason = "the chain is busy with a job";
@@ -578,7 +578,7 @@ void App::control_request(const ControlRequest& r) {
   }
   if (r.kind == REQ_JOB) {
     const char* why = nullptr;
-    if (executor_.running() || pending_run_) {
+    if (executor_.cycle_running() || pending_run_) {
       why = "the arm is moving; stop it first";
     } else if (r.job == JOB_TORQUE_ON && !chain_.online()) {
       why = kNotOnlineShort;  // torque on an actuator nobody configured could move it anywhere
@@ -613,7 +613,7 @@ void App::notify(const ControlNotice& n) {
 void App::control_publish(uint32_t now_us) {
   (void)now_us;
   ControlStatus& st = *status_.begin_write();
-  st.phase = executor_.phase();
+  st.phase = executor_.cycle_phase();
   st.online = chain_.online();
   st.torque = chain_.torque_on();
   st.job_running = chain_.job_running() || pending_run_;

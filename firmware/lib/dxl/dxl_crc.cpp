@@ -1,5 +1,7 @@
 #include "dxl_crc.h"
 
+#include "le_bytes.h"
+
 namespace dxl {
 
 // CRC-16 (poly 0x8005, not reflected) of each byte value shifted through the
@@ -66,6 +68,41 @@ uint16_t crc16(uint16_t crc, const uint8_t* data, size_t len) {
     ++data;
   }
   return (uint16_t)c;
+}
+
+// FF FF FD ending at one of p[i..i+4): byte k of m is zero where p[i+k] is FD
+// and the two before it FF (the zero-byte test is exact as to whether one is).
+static inline bool ends_ff_ff_fd(const uint8_t* p, size_t i) {
+  const uint32_t m = (le_get_u32(p + i) ^ 0xFDFDFDFDu) | ~(le_get_u32(p + i - 1) & le_get_u32(p + i - 2));
+  return ((m - 0x01010101u) & ~m & 0x80808080u) != 0;
+}
+
+static inline uint32_t crc_step(uint32_t c, uint32_t b) { return (c << 8) ^ BYTE_TABLE[((c >> 8) ^ b) & 0xFF]; }
+
+// A word at a time, the pattern test on every four places without a branch:
+// FD bytes are common in feedback (-3 is FD FF FF FF), the pattern is not.
+bool crc16_body(uint16_t* crc, const uint8_t* body, size_t len) {
+  uint32_t c = *crc;
+  size_t i = 0;
+  for (; i + 4 <= len; i += 4) {
+    if (ends_ff_ff_fd(body, i)) return false;
+    const uint32_t w = le_get_u32(body + i);
+    c = crc_step(c, w & 0xFF);
+    c = crc_step(c, (w >> 8) & 0xFF);
+    c = crc_step(c, (w >> 16) & 0xFF);
+    c = crc_step(c, w >> 24);
+  }
+  if (i < len) {
+    if (len >= 4) {
+      if (ends_ff_ff_fd(body, len - 4)) return false;  // the last places, in a window overlapping the one before
+    } else {
+      for (size_t q = 0; q < len; ++q)
+        if (body[q] == 0xFD && body[q - 1] == 0xFF && body[q - 2] == 0xFF) return false;
+    }
+    for (; i < len; ++i) c = crc_step(c, body[i]);
+  }
+  *crc = (uint16_t)c;
+  return true;
 }
 
 }  // namespace dxl

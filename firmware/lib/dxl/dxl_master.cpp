@@ -4,6 +4,7 @@
 
 #include "copy_small.h"
 #include "dxl_crc.h"
+#include "le_bytes.h"
 
 namespace dxl {
 
@@ -39,6 +40,7 @@ Master::Master(Port& port)
     replies_[i].len = 0;
     expect_len_[i] = 0;
     early_[i] = false;
+    want_[i].params = 0xFFFF;  // none: the first expect() sets it
   }
 }
 
@@ -111,7 +113,7 @@ void Master::arm() {
 }
 
 // Arm one expected reply (in the order the actuators will answer).
-void Master::expect(uint8_t id, uint16_t len) {
+inline void Master::expect(uint8_t id, uint16_t len) {
   Reply& r = replies_[n_];
   r.id = id;
   r.status = REPLY_PENDING;
@@ -119,6 +121,8 @@ void Master::expect(uint8_t id, uint16_t len) {
   r.len = 0;
   expect_len_[n_] = len;
   early_[n_] = false;
+  // the periodic read waits for the same packets every cycle: its header CRC is kept
+  if (want_[n_].params != len || (uint8_t)want_[n_].head_hi != id) set_expected_status(&want_[n_], id, len);
   ++n_;
 }
 
@@ -249,19 +253,28 @@ inline void Master::fill_slot(uint8_t i, uint8_t id, uint8_t error, const uint8_
 // Copy a decoded packet into reply i and judge it.
 void Master::fill(uint8_t i, const StatusPacket& p) { fill_slot(i, p.id, p.error, p.params, p.param_len); }
 
-// A whole status packet just decoded, if it is the reply whose turn it is
-// (the usual case of a Sync Read): answered() without the search; false
-// (nothing done) for anything else, which on_event() then takes.
-bool Master::take_in_turn(uint32_t now) {
-  const StatusPacket& p = decoder_.packet();
-  if (!busy_ || !tx_complete_ || any_id_ || cur_ >= n_ || replies_[cur_].id != p.id || early_[cur_]) return false;
-  fill_slot(cur_, p.id, p.error, p.params, p.param_len);
-  ++cur_;
+// buf[0..n) starts with the whole, intact replies whose turn it is, one
+// after another (the usual Sync Read cycle: all of them in one read): each
+// taken from buf as answered() would, without the decoder's copy or the
+// search. The bytes taken; 0 (nothing done) if the first is not such a
+// reply, and the decoder takes it.
+size_t Master::take_in_turn(const uint8_t* buf, size_t n, uint32_t now) {
+  if (!busy_ || any_id_ || !decoder_.idle()) return 0;
+  size_t used = 0;
+  while (cur_ < n_ && !early_[cur_]) {
+    const ExpectedStatus& w = want_[cur_];
+    const size_t k = whole_expected_status(buf + used, n - used, w);
+    if (!k) break;
+    fill_slot(cur_, buf[used + 4], buf[used + 8], buf + used + 9, w.params);
+    ++cur_;
+    used += k;
+  }
+  if (!used) return 0;
   ref_ = now;
   slot_fault_ = REPLY_PENDING;
-  if (cur_ < n_ && early_[cur_]) take_early(now);
+  take_early(now);
   if (cur_ == n_) finish(now);
-  return true;
+  return used;
 }
 
 // React to one decoder event while a transaction is under way.
@@ -456,13 +469,13 @@ bool Master::poll() {
           on_fast(fast_dec_.feed(chunk[i++]), now);
         }
       } else {
-        size_t used = chunk[i] == 0xFF ? decoder_.take_whole(chunk + i, k - i) : 0;
-        if (used) {
-          if (!take_in_turn(now)) on_event(StatusDecoder::PACKET, now);
-          i += used;
-        } else {
-          on_event(decoder_.feed(chunk[i++]), now);
+        size_t used = 0;
+        if (chunk[i] == 0xFF) {
+          used = take_in_turn(chunk + i, k - i, now);
+          if (!used && (used = decoder_.take_whole(chunk + i, k - i)) != 0) on_event(StatusDecoder::PACKET, now);
         }
+        if (used) i += used;
+        else on_event(decoder_.feed(chunk[i++]), now);
       }
     }
   }
@@ -616,9 +629,12 @@ bool Master::start_sync_read(const Entry& e, const uint8_t* ids, uint8_t n) {
   return start_sync_read(e.address, e.size, ids, n);
 }
 
-// The first n IDs of a and b are the same.
+// The first n IDs of a and b are the same (four at a time: twice a cycle).
 static bool same_ids(const uint8_t* a, const uint8_t* b, uint8_t n) {
-  for (uint8_t i = 0; i < n; ++i)
+  uint8_t i = 0;
+  for (; i + 4 <= n; i += 4)
+    if (le_get_u32(a + i) != le_get_u32(b + i)) return false;
+  for (; i < n; ++i)
     if (a[i] != b[i]) return false;
   return true;
 }

@@ -168,7 +168,7 @@ class Master {
   void answered(uint8_t j, const StatusPacket& p, uint32_t now);
   void fill(uint8_t i, const StatusPacket& p);
   void fill_slot(uint8_t i, uint8_t id, uint8_t error, const uint8_t* params, uint16_t param_len);
-  bool take_in_turn(uint32_t now);
+  size_t take_in_turn(const uint8_t* buf, size_t n, uint32_t now);
   void settle(uint8_t i, ReplyStatus s);
   uint32_t deadline(uint8_t i) const;
   void finish(uint32_t now);
@@ -196,6 +196,7 @@ class Master {
   Reply replies_[MAX_REPLIES];
   uint16_t expect_len_[MAX_REPLIES];
   bool early_[MAX_REPLIES];   // answered before the slots ahead of it
+  ExpectedStatus want_[MAX_REPLIES];  // each slot's packet, for take_in_turn()
   uint8_t n_, cur_;
   bool busy_, tx_complete_, any_id_;
   ReplyStatus slot_fault_;  // a broken packet seen while waiting for reply cur_

@@ -4,6 +4,7 @@
 
 #include "copy_small.h"
 #include "dxl_crc.h"
+#include "le_bytes.h"
 
 namespace dxl {
 
@@ -231,10 +232,8 @@ size_t StatusDecoder::take_whole(const uint8_t* buf, size_t n) {
   if (params > MAX_REPLY_DATA) return 0;
   // FF FF FD inside error + parameters means stuffing (or a cut): the slow path
   const uint8_t* body = buf + 8;
-  const uint8_t* body_end = body + 1 + params;
-  for (const uint8_t* q = body + 2; q < body_end; ++q)
-    if (*q == 0xFD && q[-1] == 0xFF && q[-2] == 0xFF) return 0;
-  const uint16_t crc = crc16(0, buf, total - 2);
+  uint16_t crc = crc16(0, buf, 8);
+  if (!crc16_body(&crc, body, 1u + params)) return 0;
   if (crc != (uint16_t)(buf[total - 2] | (buf[total - 1] << 8))) return 0;
   for (int i = 0; i < 4; ++i) head_[i + 4] = buf[i + 4];
   copy_small(params_, body + 1, params);  // the feedback of every cycle: no memcpy call
@@ -246,6 +245,22 @@ size_t StatusDecoder::take_whole(const uint8_t* buf, size_t n) {
   packet_.param_len = params;
   ++packets_;
   return total;
+}
+
+void set_expected_status(ExpectedStatus* e, uint8_t id, uint16_t params) {
+  const uint16_t len = (uint16_t)(params + 4);  // instruction, error, parameters, CRC
+  const uint8_t head[8] = {0xFF, 0xFF, 0xFD, 0x00, id, (uint8_t)(len & 0xFF), (uint8_t)(len >> 8), STATUS};
+  e->head_hi = le_get_u32(head + 4);
+  e->head_crc = crc16(0, head, sizeof head);
+  e->params = params;
+}
+
+size_t whole_expected_status(const uint8_t* buf, size_t n, const ExpectedStatus& e) {
+  const size_t total = STATUS_OVERHEAD + e.params;
+  if (e.params > MAX_REPLY_DATA || n < total || le_get_u32(buf) != 0x00FDFFFFu || le_get_u32(buf + 4) != e.head_hi) return 0;
+  uint16_t crc = e.head_crc;  // then error and parameters
+  if (!crc16_body(&crc, buf + 8, 1u + e.params)) return 0;
+  return crc == (uint16_t)(buf[total - 2] | (buf[total - 1] << 8)) ? total : 0;
 }
 
 // Fault names for logs and error messages.

@@ -58,6 +58,9 @@ class StatusDecoder {
   void reset();
   // True while a header has been seen and its packet is not complete.
   bool in_packet() const { return state_ >= S_ID; }
+  // True while hunting with nothing of a header matched: a packet starting
+  // at the next byte is found by feed() at its fourth byte, as by take_whole().
+  bool idle() const { return state_ == S_HUNT0; }
 
   Fault last_fault() const { return last_fault_; }
   // ID byte of the last packet thrown away (untrusted: it may be noise).
@@ -97,6 +100,25 @@ class StatusDecoder {
   uint8_t fault_id_;
   uint32_t garbage_, crc_mismatches_, malformed_, packets_;
 };
+
+// The status packet a reply slot waits for: from one ID, with a known number
+// of parameters. Its 8 header bytes are then known in advance, and so is
+// their CRC, which whole_expected_status() starts from.
+struct ExpectedStatus {
+  uint32_t head_hi;   // header bytes 4..7 (ID, LEN_L, LEN_H, 0x55), little-endian
+  uint16_t head_crc;  // CRC of the 8 header bytes
+  uint16_t params;    // parameters, unstuffed; 0xFFFF: nothing set yet
+};
+
+// Set *e for a reply from id with `params` parameters (at most MAX_REPLY_DATA).
+// Cold: the periodic read expects the same packets every cycle, so this runs
+// when they change, and inlined it would cost every cycle its stack frame.
+__attribute__((cold)) void set_expected_status(ExpectedStatus* e, uint8_t id, uint16_t params);
+
+// buf[0..n) starts with that very packet, whole, without stuffing and intact:
+// its length; 0 otherwise (nothing is implied: the decoder takes it then).
+// Its error byte is buf[8], its parameters buf + 9.
+size_t whole_expected_status(const uint8_t* buf, size_t n, const ExpectedStatus& e);
 
 // Human-readable name of a decoder fault.
 const char* fault_name(StatusDecoder::Fault f);

@@ -320,7 +320,7 @@ void Executor::set_phase(uint8_t p, uint32_t now_us) {
 void Executor::cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out, TelemetrySample* sample,
                      const MotionLinkVerdict* link) {
   write_ = false;
-  uint8_t phase = phase_.load(std::memory_order_acquire);
+  uint8_t phase = cycle_phase();
   if (phase == PHASE_APPROACH || phase == PHASE_SMOOTH || phase == PHASE_STEP) {
     uint32_t gap = since(now_us, last_cycle_us_);
     if (gap > summary_.max_gap_us) summary_.max_gap_us = gap;
@@ -377,7 +377,7 @@ void Executor::cycle(uint32_t now_us, const ChainFeedback& fb, MotionOutput* out
     } else {
       cycle_step(now_us, fb);
     }
-    if (running()) history_.push(goal_);
+    if (cycle_running()) history_.push(goal_);
   }
 
   if (out) {

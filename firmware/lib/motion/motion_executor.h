@@ -76,10 +76,11 @@ class Executor {
   void goals_written() { goal_on_bus_ = true; }
 
   MotionPhase phase() const { return (MotionPhase)phase_.load(std::memory_order_acquire); }
-  bool running() const {  // approach, smooth or step: goals come from the executor
-    const uint8_t p = phase_.load(std::memory_order_acquire);
-    return p == PHASE_APPROACH || p == PHASE_SMOOTH || p == PHASE_STEP;
-  }
+  bool running() const { return is_running(phase_.load(std::memory_order_acquire)); }
+  // The same in the context of cycle(), which alone writes the phase: its
+  // own writes need no barrier (a DMB each on the M3, several a cycle).
+  MotionPhase cycle_phase() const { return (MotionPhase)phase_.load(std::memory_order_relaxed); }
+  bool cycle_running() const { return is_running(phase_.load(std::memory_order_relaxed)); }
   // Oldest queued event; false when none. Overflow keeps the oldest and counts.
   bool poll_event(MotionEvent* e);
   const RunSummary& summary() const { return summary_; }
@@ -100,6 +101,8 @@ class Executor {
   void end_run(uint32_t now_us, uint8_t result);
   void emit(uint8_t type, uint32_t now_us, uint8_t channel, uint8_t cause, uint16_t waypoint, int32_t detail);
   void set_phase(uint8_t p, uint32_t now_us);
+  // approach, smooth or step: goals come from the executor
+  static bool is_running(uint8_t p) { return p == PHASE_APPROACH || p == PHASE_SMOOTH || p == PHASE_STEP; }
 
   MotionSettings cfg_;
   std::atomic<uint8_t> phase_;

@@ -1,0 +1,251 @@
+// The Sync Read replies taken in turn straight from the port's chunk
+// (Master::take_in_turn): the known header and its kept CRC, the body's CRC
+// and FF FF FD test in one pass (crc16_body), no decoder copy. It must
+// judge every reply exactly as the byte-by-byte decoder does; checked piece
+// by piece against naive references, then whole streams delivered at once
+// against the same streams delivered a byte at a time.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "dxl_crc.h"
+#include "dxl_master.h"
+#include "dxl_status.h"
+#include "dxl_test_util.h"
+
+using namespace dxltest;
+namespace x = dxl::xh430;
+
+namespace {
+
+bool naive_ff_ff_fd(const uint8_t* p, size_t n) {
+  for (size_t i = 2; i < n; ++i)
+    if (p[i - 2] == 0xFF && p[i - 1] == 0xFF && p[i] == 0xFD) return true;
+  return false;
+}
+
+// A byte that is often FF or FD, so the patterns and their near misses come up.
+uint8_t biased(std::mt19937& rng) {
+  switch (rng() % 4) {
+    case 0: return 0xFF;
+    case 1: return 0xFD;
+    default: return (uint8_t)rng();
+  }
+}
+
+// A status packet's body in place: length-high and instruction bytes before it.
+struct Body {
+  uint8_t buf[40];
+  uint8_t* body() { return buf + 2; }
+  explicit Body(const Bytes& b) {
+    buf[0] = 0x00;
+    buf[1] = 0x55;
+    for (size_t i = 0; i < b.size(); ++i) buf[2 + i] = b[i];
+  }
+};
+
+TEST(Crc16Body, IsTheCrcWhenNoFfFfFdAndFalseWhenThereIsOne) {
+  std::mt19937 rng(7);
+  int found = 0;
+  for (int round = 0; round < 20000; ++round) {
+    const size_t len = 1 + rng() % 24;
+    Bytes b(len);
+    for (size_t i = 0; i < len; ++i) b[i] = biased(rng);
+    Body in(b);
+    const uint16_t start = (uint16_t)rng();
+    uint16_t crc = start;
+    const bool clean = dxl::crc16_body(&crc, in.body(), len);
+    ASSERT_EQ(!naive_ff_ff_fd(b.data(), len), clean) << "round " << round << " len " << len;
+    if (clean) {
+      ASSERT_EQ(dxl::crc16(start, b.data(), len), crc) << "round " << round;
+    }
+    found += clean ? 0 : 1;
+  }
+  EXPECT_GT(found, 1000);  // both outcomes well exercised
+}
+
+TEST(Crc16Body, FindsThePatternAtEveryPlaceInEveryLength) {
+  for (size_t len = 3; len <= 20; ++len)
+    for (size_t at = 2; at < len; ++at) {
+      Bytes b(len, 0x12);
+      b[at - 2] = 0xFF;
+      b[at - 1] = 0xFF;
+      b[at] = 0xFD;
+      Body in(b);
+      uint16_t crc = 0;
+      EXPECT_FALSE(dxl::crc16_body(&crc, in.body(), len)) << len << " " << at;
+      b[at] = 0xFE;  // a near miss is clean
+      Body miss(b);
+      EXPECT_TRUE(dxl::crc16_body(&crc, miss.body(), len)) << len << " " << at;
+    }
+}
+
+Bytes feedback(int32_t a, int32_t b, int16_t c) {
+  Bytes d = {(uint8_t)c, (uint8_t)((uint16_t)c >> 8)};
+  Bytes v = le32(a), p = le32(b);
+  d.insert(d.end(), v.begin(), v.end());
+  d.insert(d.end(), p.begin(), p.end());
+  return d;
+}
+
+// A status packet with exactly this (unstuffed) body and a good CRC: what a
+// servo that does not stuff would send.
+Bytes raw_status(uint8_t id, const Bytes& body) {
+  Bytes p = {0xFF, 0xFF, 0xFD, 0x00, id, (uint8_t)(body.size() + 3), 0x00, 0x55};
+  p.insert(p.end(), body.begin(), body.end());
+  const uint16_t c = ref_crc(p, p.size());
+  p.push_back((uint8_t)c);
+  p.push_back((uint8_t)(c >> 8));
+  return p;
+}
+
+TEST(ExpectedStatus, TakesThatPacketAndNothingElse) {
+  dxl::ExpectedStatus e;
+  dxl::set_expected_status(&e, 3, 10);
+  const Bytes good = status(3, 0, feedback(-3, 2048, 5));  // FD FF FF FF: FD and FF bytes, no pattern
+  ASSERT_EQ(21u, good.size());
+  Bytes buf = good;
+  buf.push_back(0xAA);  // whatever follows is not read into
+  EXPECT_EQ(21u, dxl::whole_expected_status(buf.data(), buf.size(), e));
+  EXPECT_EQ(0u, dxl::whole_expected_status(good.data(), 20, e)) << "cut short";
+  EXPECT_EQ(21u, dxl::whole_expected_status(status(3, 0x80, feedback(1, 2, 3)).data(), 21, e)) << "alert bit";
+  EXPECT_EQ(0u, dxl::whole_expected_status(status(4, 0, feedback(1, 2, 3)).data(), 21, e)) << "another ID";
+  const Bytes longer = status(3, 0, Bytes(11, 1));
+  EXPECT_EQ(0u, dxl::whole_expected_status(longer.data(), longer.size(), e)) << "another length";
+  Bytes bad = good;
+  bad[12] ^= 0x04;
+  EXPECT_EQ(0u, dxl::whole_expected_status(bad.data(), bad.size(), e)) << "a bit hit";
+  // current FFFF then velocity ...FD: FF FF FD across two fields; the servo stuffs it
+  const Bytes stuffed = status(3, 0, feedback(0x12345FD, 0, -1));
+  EXPECT_EQ(22u, stuffed.size());
+  EXPECT_EQ(0u, dxl::whole_expected_status(stuffed.data(), stuffed.size(), e)) << "stuffed";
+  // the same pattern unstuffed, with the length asked for: not the reply asked for
+  Bytes body = {0x00};
+  const Bytes f = feedback(0x12345FD, 0, -1);
+  body.insert(body.end(), f.begin(), f.end());
+  const Bytes raw = raw_status(3, body);
+  EXPECT_EQ(21u, raw.size());
+  EXPECT_EQ(0u, dxl::whole_expected_status(raw.data(), raw.size(), e)) << "unstuffed FF FF FD";
+  dxl::ExpectedStatus none;
+  dxl::set_expected_status(&none, 3, 0);
+  const Bytes empty = status(3, 0, Bytes());
+  EXPECT_EQ(11u, dxl::whole_expected_status(empty.data(), empty.size(), none)) << "no parameters";
+}
+
+// One actuator's turn in a random Sync Read exchange.
+Bytes random_reply(std::mt19937& rng, uint8_t id) {
+  Bytes data(10);
+  for (size_t i = 0; i < data.size(); ++i) data[i] = biased(rng);
+  switch (rng() % 12) {
+    case 0: return Bytes();                                            // silent
+    case 1: return status(id, (uint8_t)(1 + rng() % 7), data);          // a result error
+    case 2: return status(id, 0, Bytes(9 + 2 * (rng() % 2), 0x20));     // 9 or 11 bytes
+    case 3: {                                                           // a bit hit
+      Bytes p = status(id, 0, data);
+      p[rng() % p.size()] ^= (uint8_t)(1u << (rng() % 8));
+      return p;
+    }
+    case 4: return status((uint8_t)(5 + rng() % 3), 0, data);          // an ID not asked
+    case 5: {                                                           // noise before
+      Bytes p = status(id, 0, data);
+      p.insert(p.begin(), biased(rng));
+      return p;
+    }
+    case 6: {                                                           // unstuffed, length asked
+      Bytes body = {0x00};
+      body.insert(body.end(), data.begin(), data.end());
+      body[1 + rng() % 8] = 0xFF;
+      return raw_status(id, body);
+    }
+    default: return status(id, (uint8_t)(rng() % 3 ? 0 : 0x80), data);  // FF FF FD in data gets stuffed
+  }
+}
+
+// The master's judgement of one Sync Read of IDs 1..4 (10 bytes each) whose
+// replies are `stream`, delivered at t=200 all at once or a byte per
+// microsecond, then time enough for every slot to settle.
+std::string judged(const Bytes& stream, bool bytewise) {
+  FakePort port(1000000);
+  dxl::Master m(port);
+  m.set_return_delay_us(0);
+  m.set_timeout_margin_us(0);
+  if (!m.start_sync_read(126, 10, IDS4, 4)) return "refused";
+  if (bytewise) {
+    for (size_t i = 0; i < stream.size(); ++i) port.arrive(200 + (uint32_t)i, Bytes(1, stream[i]));
+    for (size_t i = 0; i < stream.size(); ++i) {
+      port.now = 200 + (uint32_t)i;
+      m.poll();
+    }
+  } else {
+    port.arrive(200, stream);
+    port.now = 200;
+    m.poll();
+  }
+  port.now = 200 + 100000;
+  m.poll();
+  std::string s = m.busy() ? "busy;" : "";
+  for (uint8_t i = 0; i < m.reply_count(); ++i) {
+    const dxl::Reply& r = m.reply(i);
+    s += std::to_string(r.id) + ":" + dxl::reply_status_name(r.status) + " e" + std::to_string(r.error) + " [";
+    if (r.status == dxl::REPLY_OK || r.status == dxl::REPLY_SERVO_ERROR || r.status == dxl::REPLY_MALFORMED)
+      for (uint16_t k = 0; k < r.len; ++k) s += std::to_string(r.data[k]) + ",";
+    s += "] ";
+  }
+  const dxl::MasterStats& st = m.stats();
+  s += "ok" + std::to_string(st.replies_ok) + " to" + std::to_string(st.timeouts) + " crc" +
+       std::to_string(st.crc_errors) + " mal" + std::to_string(st.malformed) + " srv" +
+       std::to_string(st.servo_errors);
+  // (strays not compared: bytes after the reply that ends the transaction are
+  // decoded when they came in its chunk, and left unread when they come later)
+  return s;
+}
+
+std::string hex_of(const Bytes& b) {
+  std::string s;
+  char t[4];
+  for (uint8_t c : b) {
+    snprintf(t, sizeof t, "%02X ", c);
+    s += t;
+  }
+  return s;
+}
+
+TEST(SyncReadInTurn, RepliesAtOnceAreJudgedAsByteByByte) {
+  std::mt19937 rng(21);
+  int all_ok = 0;
+  for (int round = 0; round < 1500; ++round) {
+    Bytes stream;
+    uint8_t order[4] = {1, 2, 3, 4};
+    if (rng() % 8 == 0) std::swap(order[rng() % 4], order[rng() % 4]);  // one answers out of turn
+    for (int k = 0; k < 4; ++k) {
+      const Bytes p = random_reply(rng, order[k]);
+      stream.insert(stream.end(), p.begin(), p.end());
+    }
+    const std::string whole = judged(stream, false);
+    ASSERT_EQ(judged(stream, true), whole) << "round " << round << "\n" << hex_of(stream);
+    if (whole.find("ok4 ") != std::string::npos) ++all_ok;
+  }
+  EXPECT_GT(all_ok, 50);  // the usual case, all four in turn, came up often
+}
+
+TEST(SyncReadInTurn, FeedbackWithFdAndFfBytesIsTakenAsSent) {
+  FakePort port(1000000);
+  dxl::Master m(port);
+  ASSERT_TRUE(m.start_sync_read(126, 10, IDS4, 4));
+  Bytes stream;
+  for (uint8_t id = 1; id <= 4; ++id) {
+    const Bytes p = status(id, 0, feedback(-3, -259 * id, (int16_t)-id));  // FD FF FF FF, ...
+    stream.insert(stream.end(), p.begin(), p.end());
+  }
+  port.arrive(0, stream);
+  port.now = 300;
+  EXPECT_TRUE(m.poll());
+  ASSERT_TRUE(m.all_ok());
+  for (uint8_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(-3, m.reply(i).value_in_block(x::PRESENT_VELOCITY, 126));
+    EXPECT_EQ(-259 * (i + 1), m.reply(i).value_in_block(x::PRESENT_POSITION, 126));
+    EXPECT_EQ(-(i + 1), m.reply(i).value_in_block(x::PRESENT_CURRENT, 126));
+  }
+}
+
+}  // namespace
