@@ -1,7 +1,5 @@
 #include "dxl_crc.h"
 
-#include "le_bytes.h"
-
 namespace dxl {
 
 // CRC-16 (poly 0x8005, not reflected) of each byte value shifted through the
@@ -10,7 +8,7 @@ namespace dxl {
 // back into flash): from the Due's flash every look-up is a data read with 4
 // wait states, 340 of the worst cycle's cycles in the buffer model
 // (host_tools/m3_count.py, docs/performance.md).
-static uint16_t BYTE_TABLE[256] __attribute__((section(".data.dxl_crc_table"))) = {
+uint16_t crc_table[256] __attribute__((section(".data.dxl_crc_table"))) = {
     0x0000, 0x8005, 0x800F, 0x000A, 0x801B, 0x001E, 0x0014, 0x8011,
     0x8033, 0x0036, 0x003C, 0x8039, 0x0028, 0x802D, 0x8027, 0x0022,
     0x8063, 0x0066, 0x006C, 0x8069, 0x0078, 0x807D, 0x8077, 0x0072,
@@ -47,62 +45,26 @@ static uint16_t BYTE_TABLE[256] __attribute__((section(".data.dxl_crc_table"))) 
 
 // One byte into the register.
 uint16_t crc16_byte(uint16_t crc, uint8_t byte) {
-  return (uint16_t)((crc << 8) ^ BYTE_TABLE[((crc >> 8) ^ byte) & 0xFF]);
+  return (uint16_t)crc_step(crc, byte);
 }
 
 // Every byte of the block in order; four at a time (the control cycle checks
 // about 120 bytes: the loop's branch per byte costs as much as the table look-up).
-// Bits above 16 of c are junk that never reaches the index or the result.
 uint16_t crc16(uint16_t crc, const uint8_t* data, size_t len) {
   uint32_t c = crc;
   const uint8_t* end = data + len;
   while (end - data >= 4) {
-    c = (c << 8) ^ BYTE_TABLE[((c >> 8) ^ data[0]) & 0xFF];
-    c = (c << 8) ^ BYTE_TABLE[((c >> 8) ^ data[1]) & 0xFF];
-    c = (c << 8) ^ BYTE_TABLE[((c >> 8) ^ data[2]) & 0xFF];
-    c = (c << 8) ^ BYTE_TABLE[((c >> 8) ^ data[3]) & 0xFF];
+    c = crc_step(c, data[0]);
+    c = crc_step(c, data[1]);
+    c = crc_step(c, data[2]);
+    c = crc_step(c, data[3]);
     data += 4;
   }
   while (data < end) {
-    c = (c << 8) ^ BYTE_TABLE[((c >> 8) ^ *data) & 0xFF];
+    c = crc_step(c, *data);
     ++data;
   }
   return (uint16_t)c;
-}
-
-// FF FF FD ending at one of p[i..i+4): byte k of m is zero where p[i+k] is FD
-// and the two before it FF (the zero-byte test is exact as to whether one is).
-static inline bool ends_ff_ff_fd(const uint8_t* p, size_t i) {
-  const uint32_t m = (le_get_u32(p + i) ^ 0xFDFDFDFDu) | ~(le_get_u32(p + i - 1) & le_get_u32(p + i - 2));
-  return ((m - 0x01010101u) & ~m & 0x80808080u) != 0;
-}
-
-static inline uint32_t crc_step(uint32_t c, uint32_t b) { return (c << 8) ^ BYTE_TABLE[((c >> 8) ^ b) & 0xFF]; }
-
-// A word at a time, the pattern test on every four places without a branch:
-// FD bytes are common in feedback (-3 is FD FF FF FF), the pattern is not.
-bool crc16_body(uint16_t* crc, const uint8_t* body, size_t len) {
-  uint32_t c = *crc;
-  size_t i = 0;
-  for (; i + 4 <= len; i += 4) {
-    if (ends_ff_ff_fd(body, i)) return false;
-    const uint32_t w = le_get_u32(body + i);
-    c = crc_step(c, w & 0xFF);
-    c = crc_step(c, (w >> 8) & 0xFF);
-    c = crc_step(c, (w >> 16) & 0xFF);
-    c = crc_step(c, w >> 24);
-  }
-  if (i < len) {
-    if (len >= 4) {
-      if (ends_ff_ff_fd(body, len - 4)) return false;  // the last places, in a window overlapping the one before
-    } else {
-      for (size_t q = 0; q < len; ++q)
-        if (body[q] == 0xFD && body[q - 1] == 0xFF && body[q - 2] == 0xFF) return false;
-    }
-    for (; i < len; ++i) c = crc_step(c, body[i]);
-  }
-  *crc = (uint16_t)c;
-  return true;
 }
 
 }  // namespace dxl

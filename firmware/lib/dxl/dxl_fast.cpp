@@ -6,7 +6,7 @@ namespace dxl {
 
 FastReplyDecoder::FastReplyDecoder()
     : state_(S_HUNT), len_(0), count_(0), declared_(0), done_(0), len_field_(0), pos_(0),
-      crc_(0), crc_at_end_(0), expected_diff_(0), header_seen_(false), intact_(false),
+      crc_(0), crc_at_end_(0), expected_diff_(0), head_field_(0), head_crc_(0), header_seen_(false), intact_(false),
       whole_(0), cur_(section_), garbage_(0), bad_sections_(0), malformed_(0) {
   for (uint8_t i = 0; i < 4; ++i) window_[i] = 0;
   for (size_t i = 0; i < sizeof section_; ++i) section_[i] = 0;
@@ -52,11 +52,16 @@ size_t FastReplyDecoder::take_whole(const uint8_t* buf, size_t n) {
   // difference anywhere (feed() would find every section intact).
   // One CRC run from each section's CRC field to the next one's (fewer,
   // longer runs: the block loop takes four bytes at a time).
-  uint16_t crc = crc16(0, buf, 8u + len_ + 2u);
+  // The header's CRC is kept: every cycle's reply declares the same length.
+  if (field != head_field_) {
+    head_crc_ = crc16(0, buf, 8);
+    head_field_ = field;
+  }
+  uint16_t crc = crc16_inline(head_crc_, buf + 8, len_ + 2u);
   const uint8_t* field_at = buf + 8 + len_ + 2;
   for (uint8_t i = 0; i < declared; ++i, field_at += per) {
     if (crc != (uint16_t)(field_at[0] | (field_at[1] << 8))) return 0;
-    crc = crc16(crc, field_at, i + 1 < declared ? per : 2u);
+    crc = crc16_inline(crc, field_at, i + 1 < declared ? per : 2u);
   }
   // The state feed() leaves after the last section.
   garbage_ += 3;  // feed() counts FF FF FD as hunted bytes before the 00 completes the header

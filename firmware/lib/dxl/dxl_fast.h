@@ -91,6 +91,8 @@ class FastReplyDecoder {
   uint16_t crc_;          // running CRC of every byte since the header
   uint16_t crc_at_end_;   // running CRC before the current section's CRC field
   uint16_t expected_diff_;  // what the difference must be at this section's end if it is clean
+  uint16_t head_field_;   // LEN of the last header take_whole() took (0: none), and that header's CRC
+  uint16_t head_crc_;
   bool header_seen_;
   bool intact_;
   uint8_t section_[2 + MAX_FAST_DATA + 2];
