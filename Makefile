@@ -67,11 +67,9 @@ sim: native
 CAMPAIGN ?= 20
 SOAK     ?= 0
 bench: native
-	@scripts/ensure_deps.sh bench
 	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) $(BENCH_ARGS)
 
 bench-full: native
-	@scripts/ensure_deps.sh bench
 	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 $(BENCH_ARGS)
 
 clean:

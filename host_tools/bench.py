@@ -2,7 +2,7 @@
 """`make bench`: the PERSEUS performance benchmarks, one table.
 
   bench.py [--build build/native] [--out bench_out] [--repeat 3]
-           [--only rate,smooth,stop,upload,cpu,m3cpu,m3] [--bauds 57600,1000000,...]
+           [--only rate,smooth,stop,upload,m3cpu,m3] [--bauds 57600,1000000,...]
            [--no-fuzz] [--fuzz-seconds 120] [--campaign-runs 20] [--soak N]
            [--doc docs/performance.md] [--strict]
 
@@ -22,11 +22,10 @@ references are independent of the firmware under test:
   upload  a 1000-waypoint file: bytes on the wire against the payload, and
           the upload timed over the USB console on a pseudo-terminal paced at
           115 200 baud against the bytes' own time on that line
-  cpu     instructions per App::control_cycle (callgrind, bench_cycle), an
-          84 MHz Cortex-M3 estimate and its share of a 1 kHz loop
-  m3cpu   the same counted in Thumb-2 instructions: the Due build's flags, the
-          unicorn ARM emulator (host_tools/m3_count.py): worst control cycle
-          in M3 cycles, longest loop() call with the largest upload, stacks
+  m3cpu   App::control_cycle counted in Thumb-2 instructions: the Due
+          build's flags, the unicorn ARM emulator (host_tools/m3_count.py):
+          worst control cycle in M3 cycles, longest loop() call with the
+          largest upload, stacks
   m3      flash and RAM of the Cortex-M3 image (scripts/m3_image.sh)
   simrate the exchange rate at 1 M and 3 M, Sync Read and Fast Sync Read, on
           the simulated-clock rig (tests_hil_sim/simclock_rig.py: the firmware's
@@ -71,12 +70,11 @@ from perseus import trajectory as trj  # noqa: E402
 import sim_run  # noqa: E402  (analyse, read_record, goal_writes, crossing)
 import simclock_rig  # noqa: E402  (the simulated-clock rig: part simrate)
 
-ALL_PARTS = ("rate", "simrate", "smooth", "stop", "upload", "cpu", "m3cpu", "m3", "busread", "dynamics")
+ALL_PARTS = ("rate", "simrate", "smooth", "stop", "upload", "m3cpu", "m3", "busread", "dynamics")
 DEFAULT_BAUDS = (57600, 1000000, 2000000, 4500000)
 # bus_baud values PERSEUS.CFG accepts; others (4 M, 4.5 M) go by perseus-native --baud
 CFG_BAUDS = (9600, 57600, 115200, 1000000, 2000000, 3000000)
 SERIAL_BAUD = 115200
-M3_HZ = 84e6
 JOINTS = (1, 2, 3)
 
 
@@ -99,9 +97,8 @@ class Row(object):
     baseline, no target). A value of None (the measurement did not run) is
     a FAIL; so is 0 or less when positive=True (the default): a measured
     time, rate, count of instructions or bytes is never zero, and a zero
-    means the measurement did not happen (e.g. callgrind never started
-    collecting). Rows whose honest value may be 0 (stops, crashes,
-    problems) say positive=False."""
+    means the measurement did not happen. Rows whose honest value may be 0
+    (stops, crashes, problems) say positive=False."""
 
     def __init__(self, figure, value, unit, limit=None, kind="info", note="", fmt="%.1f", ratio=None,
                  positive=True, tol=None):
@@ -800,158 +797,7 @@ def bench_upload(binary, work, repeat):
     ]
 
 
-# --- CPU cost (callgrind) ------------------------------------------------------------
-
-# x86 instructions that stand for an operation the Cortex-M3 does in software
-# (no FPU): single-precision arithmetic, conversions and compares; double as well.
-FLOAT_MNEMONIC = re.compile(r"^v?(addss|subss|mulss|divss|sqrtss|minss|maxss|comiss|ucomiss|"
-                            r"addsd|subsd|mulsd|divsd|sqrtsd|minsd|maxsd|comisd|ucomisd|"
-                            r"cvtsi2ssl?q?|cvtsi2sdl?q?|cvttss2si|cvttsd2si|cvtss2sd|cvtsd2ss|cvtss2si|cvtsd2si|"
-                            r"roundss|roundsd)$")
-DOUBLE_MNEMONIC = re.compile(r"sd$|2sd|sd2")
-REG64 = re.compile(r"%r([a-d]x|si|di|bp|sp|\d+)(?![dwb\w])")
-# Cortex-M3 cost model, (low, central, high):
-M3_FLOAT_CYCLES = (20, 40, 60)     # per soft-float operation (libgcc __aeabi_f*)
-M3_DIV64_CYCLES = (40, 95, 150)    # per 64-bit divide (__aeabi_uldivmod / ldivmod)
-M3_INT_FACTOR = (1.2, 1.5, 2.0)    # M3 cycles per x86-64 integer instruction (ISA + CPI, flash wait states)
-
-
-def objdump_map(binary):
-    """{address: mnemonic operands} of the binary's code."""
-    p = subprocess.run(["objdump", "-d", "--no-show-raw-insn", binary], capture_output=True, text=True)
-    if p.returncode != 0:
-        raise BenchError("objdump: %s" % p.stderr.strip())
-    out = {}
-    rx = re.compile(r"^\s*([0-9a-f]+):\s+(\S+)\s*(.*)$")
-    for line in p.stdout.splitlines():
-        m = rx.match(line)
-        if m:
-            out[int(m.group(1), 16)] = (m.group(2), m.group(3))
-    return out
-
-
-def callgrind_costs(path, object_suffix):
-    """{address: Ir} of one object's instructions, from a callgrind file made
-    with --dump-instr=yes (positions: instr line; subposition compression)."""
-    costs = {}
-    names = {}
-    cur_ob = None
-    last = [0, 0]
-    skip_next = False
-    positions = ["instr"]
-    with open(path) as f:
-        for raw in f:
-            line = raw.rstrip("\n")
-            if not line or line.startswith("#"):
-                continue
-            if line.startswith("positions:"):
-                positions = line.split(":", 1)[1].split()
-                continue
-            if line.startswith(("ob=", "cob=")):
-                # "(id) name" defines a compressed name, wherever it first appears
-                key, _, val = line.partition("=")
-                m = re.match(r"\((\d+)\)(?: (.*))?$", val)
-                name = val
-                if m:
-                    if m.group(2):
-                        names[m.group(1)] = m.group(2)
-                    name = names.get(m.group(1))
-                if key == "ob":
-                    cur_ob = name
-                continue
-            if line.startswith("calls="):
-                skip_next = True
-                continue
-            if "=" in line.split(" ", 1)[0] or line[0].isalpha():
-                continue
-            parts = line.split()
-            if len(parts) < len(positions):
-                continue
-            pos = []
-            for k, tok in enumerate(parts[:len(positions)]):
-                if tok == "*":
-                    v = last[k]
-                elif tok[0] in "+-":
-                    v = last[k] + int(tok, 0)
-                else:
-                    v = int(tok, 0)
-                pos.append(v)
-            for k, v in enumerate(pos):
-                last[k] = v
-            if skip_next:
-                skip_next = False
-                continue
-            if cur_ob and cur_ob.endswith(object_suffix):
-                cost = int(parts[len(positions)]) if len(parts) > len(positions) else 0
-                costs[pos[0]] = costs.get(pos[0], 0) + cost
-    return costs
-
-
-def bench_cpu(build, work):
-    tool = os.path.join(build, "tools", "bench_cycle")
-    if not os.path.exists(tool):
-        raise BenchError("%s is not built (cmake --build %s)" % (tool, build))
-    if not shutil.which("valgrind"):
-        raise BenchError("valgrind is not installed (apt-get install valgrind)")
-    n = 2000
-    out = os.path.join(work, "callgrind.out")
-    p = subprocess.run(["valgrind", "--tool=callgrind", "--collect-atstart=no", "--dump-instr=yes",
-                        "--callgrind-out-file=" + out, tool, "--cycles", str(n)],
-                       capture_output=True, text=True, timeout=600)
-    if p.returncode != 0:
-        raise BenchError("bench_cycle under callgrind: %s" % (p.stdout + p.stderr)[-800:])
-    kv = dict(re.findall(r"^(\w+)=(\S+)$", p.stdout, re.M))
-    collected = re.search(r"Collected : (\d+)", p.stderr)
-    if not collected:
-        raise BenchError("callgrind printed no 'Collected' line: %s" % p.stderr[-400:])
-    total = int(collected.group(1))
-    if total == 0:
-        # bench_cycle starts collection itself (valgrind/callgrind.h); built
-        # without that header it never does, and a cycle would cost nothing
-        raise BenchError("callgrind collected 0 instructions: bench_cycle never switched collection on "
-                         "(built without valgrind/callgrind.h?); no CPU figure")
-    costs = callgrind_costs(out, os.path.basename(tool))
-    code = objdump_map(tool)
-    # PIE: callgrind gives file addresses; otherwise they are run-time ones, also objdump's
-    flt = dbl = div64 = mapped = 0
-    for addr, ir in costs.items():
-        ins = code.get(addr)
-        if ins is None:
-            continue
-        mapped += ir
-        mn, ops = ins
-        if FLOAT_MNEMONIC.match(mn):
-            flt += ir
-            if DOUBLE_MNEMONIC.search(mn):
-                dbl += ir
-        elif mn in ("div", "idiv", "divq", "idivq") and (mn.endswith("q") or REG64.search(ops)):
-            div64 += ir
-    if mapped < 0.5 * sum(costs.values() or [0]):
-        raise BenchError("callgrind addresses do not match objdump of %s" % tool)
-    cycles = int(kv.get("cycles", n))
-    per = total / float(cycles)
-    f_per, d_per, v_per = flt / float(cycles), dbl / float(cycles), div64 / float(cycles)
-    int_per = per - f_per - v_per
-    est = [int_per * M3_INT_FACTOR[k] + f_per * M3_FLOAT_CYCLES[k] + v_per * M3_DIV64_CYCLES[k] for k in range(3)]
-    share = [100.0 * c * 1000 / M3_HZ for c in est]
-    log("cpu: %d cycles, %d instructions, %.0f per cycle (float ops %.1f, of them double %.1f, 64-bit divides %.1f); "
-        "M3 %.0f / %.0f / %.0f cycles" % (cycles, total, per, f_per, d_per, v_per, est[0], est[1], est[2]))
-    return [
-        Row("control_cycle: x86-64 instructions", per, "instr", None, "info",
-            "callgrind, %d cycles of a smooth run, fake chain's work left out; %.1f float ops, %.1f 64-bit divides"
-            % (cycles, f_per, v_per), "%.0f"),
-        Row("control_cycle: M3 cycles (estimate)", est[1], "cycles", None, "info",
-            "range %.0f..%.0f: integer x%.1f (%.1f..%.1f), float op %d (%d..%d), 64-bit divide %d (%d..%d) cycles" % (
-                est[0], est[2], M3_INT_FACTOR[1], M3_INT_FACTOR[0], M3_INT_FACTOR[2], M3_FLOAT_CYCLES[1],
-                M3_FLOAT_CYCLES[0], M3_FLOAT_CYCLES[2], M3_DIV64_CYCLES[1], M3_DIV64_CYCLES[0], M3_DIV64_CYCLES[2]),
-            "%.0f"),
-        # kept one turn beside the Thumb-2 count (m3cpu), which judges the target:
-        # x86 instructions scaled by guessed factors read ~2x low against it
-        Row("control_cycle: share of 84 MHz M3 @ 1 kHz (x86 estimate)", share[1], "%", 10.0, "info",
-            "old estimate, no verdict: the m3cpu rows judge the 10 %% target; range %.1f..%.1f %%" % (
-                share[0], share[2]), "%.1f"),
-    ]
-
+# --- CPU cost (ARM emulator) --------------------------------------------------------
 
 def bench_m3cpu():
     """Thumb-2 instructions under an ARM emulator (host_tools/perseus/m3emu.py)."""
@@ -1166,7 +1012,6 @@ def main(argv=None):
             ("smooth", lambda: bench_smooth(binary, work, a.repeat)),
             ("stop", lambda: bench_stop(binary, work, max(5, a.repeat))),
             ("upload", lambda: bench_upload(binary, work, a.repeat)),
-            ("cpu", lambda: bench_cpu(build, work)),
             ("m3cpu", lambda: bench_m3cpu()),
             ("m3", lambda: bench_m3(work)),
             ("busread", bench_bus_read)]

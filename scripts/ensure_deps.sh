@@ -2,9 +2,8 @@
 # Installs the Debian packages the build and tests need. As root it installs
 # what is missing with apt-get; otherwise it names the exact command to run.
 #
-#   scripts/ensure_deps.sh                 what make test / make sim need
-#   scripts/ensure_deps.sh bench           that, and what make bench needs too
-#   scripts/ensure_deps.sh --list [bench]  print those package names, one a line
+#   scripts/ensure_deps.sh          what make test, make sim and make bench need
+#   scripts/ensure_deps.sh --list   print those package names, one a line
 #
 # The list is the single source of truth: scripts/check_deps.py (part of
 # make test) maps every system file the builds read to its package and fails
@@ -18,24 +17,17 @@ packages=(
   libstdc++-arm-none-eabi-dev libstdc++-arm-none-eabi-newlib  # its C++ headers (<atomic>, ...) and libstdc++
   clang libclang-rt-14-dev                       # libFuzzer targets (Debian 12's clang is 14)
   python3 python3-venv                           # host tools and Python suites (.venv)
-  valgrind                                       # callgrind.h, compiled into tests_native/tools/bench_cycle
 )
-# make bench (host_tools/bench.py) also runs callgrind (valgrind, above) and objdump.
-# Its Python packages are in requirements.txt, installed into .venv by make.
-bench_packages=(binutils)
+# make bench (host_tools/bench.py) needs nothing more: its ARM emulator count
+# uses arm-none-eabi-objdump (above); its Python packages are in requirements.txt.
 
 list=0
 if [ "${1:-}" = "--list" ]; then
   list=1
   shift
 fi
-case "${1:-}" in
-  "") ;;
-  bench) packages+=("${bench_packages[@]}"); shift ;;
-  *) echo "ensure_deps: unknown argument '$1' (use no argument, bench, or --list [bench])" >&2; exit 2 ;;
-esac
 if [ $# -gt 0 ]; then
-  echo "ensure_deps: unexpected argument '$1'" >&2
+  echo "ensure_deps: unknown argument '$1' (use no argument or --list)" >&2
   exit 2
 fi
 if [ $list -eq 1 ]; then
