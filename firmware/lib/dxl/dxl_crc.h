@@ -74,8 +74,8 @@ __attribute__((always_inline)) inline bool crc16_body(uint16_t* crc, const uint8
     if (len >= 4) {
       if (ends_ff_ff_fd(body, len - 4)) return false;  // the last places, in a window overlapping the one before
     } else {
-      for (size_t q = 0; q < len; ++q)
-        if (body[q] == 0xFD && body[q - 1] == 0xFF && body[q - 2] == 0xFF) return false;
+      for (const uint8_t* p = body; p < body + len; ++p)
+        if (p[0] == 0xFD && p[-1] == 0xFF && p[-2] == 0xFF) return false;
     }
     // the last one to three bytes straight through: one jump, not a loop's three
     switch (len - i) {
