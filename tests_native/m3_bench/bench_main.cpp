@@ -74,11 +74,11 @@ uint64_t g_now_us = 1000;
 
 // --- the servo chain: four XH430-W210 on a port like the Due's ---------------
 //
-// write() and read() copy bytes as the Due's DueBus does (into a transmit
-// slot, out of the receive buffer); serve(), called between the measured
-// calls, plays the servos: it takes the instruction packets written and puts
-// their replies in the receive buffer, as if they had come over the wire
-// during the period.
+// write() copies bytes as the Due's DueBus does (into a transmit slot);
+// peek() and consume() hand out the receive buffer in place, as DueBus's do;
+// serve(), called between the measured calls, plays the servos: it takes the
+// instruction packets written and puts their replies in the receive buffer,
+// as if they had come over the wire during the period.
 class BenchChain : public dxl::Port {
  public:
   static const uint8_t kCount = 4;
@@ -109,12 +109,20 @@ class BenchChain : public dxl::Port {
     return n;
   }
   size_t read(uint8_t* data, size_t cap) override {
-    size_t n = rx_len_ - rx_pos_;
+    size_t n;
+    const uint8_t* p = peek(&n);
     if (n > cap) n = cap;
-    memcpy(data, rx_ + rx_pos_, n);
-    rx_pos_ += n;
-    if (rx_pos_ == rx_len_) rx_pos_ = rx_len_ = 0;
+    memcpy(data, p, n);
+    consume(n);
     return n;
+  }
+  const uint8_t* peek(size_t* n) override {
+    *n = rx_len_ - rx_pos_;
+    return rx_ + rx_pos_;
+  }
+  void consume(size_t n) override {
+    rx_pos_ += n < rx_len_ - rx_pos_ ? n : rx_len_ - rx_pos_;
+    if (rx_pos_ == rx_len_) rx_pos_ = rx_len_ = 0;
   }
   uint32_t micros() override { return static_cast<uint32_t>(g_now_us); }
   bool set_baud(uint32_t baud) override {

@@ -197,3 +197,53 @@ TEST_F(DueBusTest, ClockIsTheBoardClock) {
   g_now_us = 123456789u;
   EXPECT_EQ(bus_.micros(), 123456789u);
 }
+
+// In place (what Master::poll() uses): peek() shows what read() would hand
+// out, consume() takes it, and the buffer rewinds once all of it is taken.
+TEST_F(DueBusTest, PeekShowsTheBytesInPlaceAndConsumeTakesThem) {
+  std::vector<uint8_t> all_in, all_out;
+  for (int round = 0; round < 50; ++round) {
+    std::vector<uint8_t> r = bytes(60, static_cast<uint8_t>(round * 5));
+    g_sam.receive(r);
+    all_in.insert(all_in.end(), r.begin(), r.end());
+    for (;;) {
+      size_t n = 0;
+      const uint8_t* p = bus_.peek(&n);
+      ASSERT_NE(p, nullptr);
+      if (n == 0) break;
+      size_t take = n > 25 ? 25 : n;  // as the master, which takes at most a chunk a round
+      all_out.insert(all_out.end(), p, p + take);
+      bus_.consume(take);
+    }
+  }
+  EXPECT_EQ(all_out, all_in);
+  EXPECT_EQ(bus_.rx_full_count(), 0u);
+}
+
+TEST_F(DueBusTest, BytesArrivingAfterAPeekStayForTheNext) {
+  g_sam.receive(bytes(10, 3));
+  size_t n = 0;
+  const uint8_t* p = bus_.peek(&n);
+  ASSERT_EQ(n, 10u);
+  EXPECT_EQ(std::vector<uint8_t>(p, p + n), bytes(10, 3));
+  g_sam.receive(bytes(7, 200));  // while the master decodes
+  bus_.consume(n);                // no rewind: 7 bytes lie behind the tail
+  EXPECT_EQ(drain(bus_), bytes(7, 200));
+  bus_.consume(100);  // never past what was shown
+  EXPECT_EQ(drain(bus_), std::vector<uint8_t>());
+  g_sam.receive(bytes(4, 9));
+  EXPECT_EQ(drain(bus_), bytes(4, 9));
+}
+
+TEST_F(DueBusTest, DiscardAfterAPeekDropsWhatWasShown) {
+  g_sam.receive(bytes(12, 1));
+  size_t n = 0;
+  bus_.peek(&n);
+  ASSERT_EQ(n, 12u);
+  bus_.discard_input();
+  bus_.consume(12);  // stale: nothing is shown any more
+  bus_.peek(&n);
+  EXPECT_EQ(n, 0u);
+  g_sam.receive(bytes(5, 50));
+  EXPECT_EQ(drain(bus_), bytes(5, 50));
+}

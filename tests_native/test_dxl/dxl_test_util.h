@@ -110,7 +110,9 @@ inline Bytes le32(int32_t v) {
 class FakePort : public dxl::Port {
  public:
   explicit FakePort(uint32_t baud = 1000000) : now(0), baud_(baud), tx_room(SIZE_MAX),
-      discards(0) {}
+      discards(0), in_place(false) {
+    shown.reserve(512);  // data() is never null, even before the first byte
+  }
   size_t write(const uint8_t* data, size_t len) override {
     size_t k = len < tx_room ? len : tx_room;
     if (tx_room != SIZE_MAX) tx_room -= k;
@@ -125,6 +127,23 @@ class FakePort : public dxl::Port {
     }
     return n;
   }
+  // With in_place set, the bytes that have arrived are shown where they lie
+  // (a buffer of the port's, as the Due's DueBus does) until consume().
+  const uint8_t* peek(size_t* n) override {
+    *n = 0;
+    if (!in_place) return nullptr;
+    while (!rx.empty() && (int32_t)(now - rx.front().first) >= 0) {
+      shown.push_back(rx.front().second);
+      rx.pop_front();
+    }
+    *n = shown.size();
+    ++peeks;
+    return shown.data();
+  }
+  void consume(size_t n) override {
+    if (n > shown.size()) n = shown.size();
+    shown.erase(shown.begin(), shown.begin() + (long)n);
+  }
   uint32_t micros() override { return now; }
   bool set_baud(uint32_t b) override {
     baud_ = b;
@@ -133,6 +152,7 @@ class FakePort : public dxl::Port {
   uint32_t baud() const override { return baud_; }
   void discard_input() override {
     ++discards;
+    shown.clear();
     while (!rx.empty() && (int32_t)(now - rx.front().first) >= 0) rx.pop_front();
   }
   // Make bytes readable from time t on.
@@ -143,6 +163,9 @@ class FakePort : public dxl::Port {
   uint32_t baud_;
   size_t tx_room;  // bytes the transmit queue still takes (SIZE_MAX: unlimited)
   int discards;
+  bool in_place;  // peek() shows the received bytes (else: read() only)
+  int peeks = 0;
+  Bytes shown;    // arrived and shown by peek(), not consumed yet
   Bytes sent;
   std::deque<std::pair<uint32_t, uint8_t> > rx;
 };

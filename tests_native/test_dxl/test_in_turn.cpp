@@ -163,9 +163,11 @@ Bytes random_reply(std::mt19937& rng, uint8_t id) {
 
 // The master's judgement of one Sync Read of IDs 1..4 (10 bytes each) whose
 // replies are `stream`, delivered at t=200 all at once or a byte per
-// microsecond, then time enough for every slot to settle.
-std::string judged(const Bytes& stream, bool bytewise) {
+// microsecond, then time enough for every slot to settle; read out of the
+// port, or shown in place (in_place).
+std::string judged(const Bytes& stream, bool bytewise, bool in_place = false) {
   FakePort port(1000000);
+  port.in_place = in_place;
   dxl::Master m(port);
   m.set_return_delay_us(0);
   m.set_timeout_margin_us(0);
@@ -223,6 +225,8 @@ TEST(SyncReadInTurn, RepliesAtOnceAreJudgedAsByteByByte) {
     }
     const std::string whole = judged(stream, false);
     ASSERT_EQ(judged(stream, true), whole) << "round " << round << "\n" << hex_of(stream);
+    ASSERT_EQ(judged(stream, false, true), whole) << "in place, round " << round << "\n" << hex_of(stream);
+    ASSERT_EQ(judged(stream, true, true), whole) << "in place, bytewise, round " << round << "\n" << hex_of(stream);
     if (whole.find("ok4 ") != std::string::npos) ++all_ok;
   }
   EXPECT_GT(all_ok, 50);  // the usual case, all four in turn, came up often
@@ -246,6 +250,71 @@ TEST(SyncReadInTurn, FeedbackWithFdAndFfBytesIsTakenAsSent) {
     EXPECT_EQ(-259 * (i + 1), m.reply(i).value_in_block(x::PRESENT_POSITION, 126));
     EXPECT_EQ(-(i + 1), m.reply(i).value_in_block(x::PRESENT_CURRENT, 126));
   }
+}
+
+// The port's own buffer, shown in place: the replies are taken from it and
+// consumed, noise longer than a chunk before them included (it takes rounds).
+TEST(PortInPlace, SyncReadRepliesAreTakenFromThePortsBuffer) {
+  FakePort port(1000000);
+  port.in_place = true;
+  dxl::Master m(port);
+  ASSERT_TRUE(m.start_sync_read(126, 10, IDS4, 4));
+  Bytes stream(130, 0x5A);  // noise: more than DXL_RX_CHUNK bytes
+  for (uint8_t id = 1; id <= 4; ++id) {
+    const Bytes p = status(id, 0, feedback(id, 1000 * id, 0));
+    stream.insert(stream.end(), p.begin(), p.end());
+  }
+  port.arrive(0, stream);
+  port.now = 300;
+  EXPECT_TRUE(m.poll());
+  ASSERT_TRUE(m.all_ok());
+  for (uint8_t i = 0; i < 4; ++i) EXPECT_EQ(1000 * (i + 1), m.reply(i).value_in_block(x::PRESENT_POSITION, 126));
+  EXPECT_TRUE(port.shown.empty());
+  EXPECT_GE(port.peeks, 3);  // 214 bytes in rounds of at most DXL_RX_CHUNK
+  EXPECT_EQ(stream.size(), m.stats().bytes_received);
+}
+
+TEST(PortInPlace, FastSyncReadIsTakenFromThePortsBuffer) {
+  for (int in_place = 0; in_place < 2; ++in_place) {
+    FakePort port(1000000);
+    port.in_place = in_place != 0;
+    dxl::Master m(port);
+    ASSERT_TRUE(m.start_fast_sync_read(126, 10, IDS4, 4));
+    std::vector<FastSection> secs;
+    for (uint8_t id = 1; id <= 4; ++id) secs.push_back(FastSection{0, id, feedback(-3, 500 * id, -2)});
+    Bytes stream = fast_status(secs, 10);
+    stream.insert(stream.begin(), 3, 0x00);  // noise first
+    port.arrive(0, stream);
+    port.now = 300;
+    EXPECT_TRUE(m.poll()) << in_place;
+    ASSERT_TRUE(m.all_ok()) << in_place;
+    for (uint8_t i = 0; i < 4; ++i) {
+      EXPECT_EQ(500 * (i + 1), m.reply(i).value_in_block(x::PRESENT_POSITION, 126)) << in_place;
+      EXPECT_EQ(-3, m.reply(i).value_in_block(x::PRESENT_VELOCITY, 126)) << in_place;
+    }
+    EXPECT_TRUE(port.shown.empty());
+  }
+}
+
+// A transaction's start drops what was shown and not taken (a late reply of the last one).
+TEST(PortInPlace, StaleBytesShownBeforeAStartAreDropped) {
+  FakePort port(1000000);
+  port.in_place = true;
+  dxl::Master m(port);
+  ASSERT_TRUE(m.start_sync_read(126, 10, IDS4, 1));
+  port.now = 100000;
+  EXPECT_TRUE(m.poll());  // timed out
+  port.arrive(100000, status(1, 0, feedback(1, 111, 0)));  // its reply, late
+  size_t n = 0;
+  port.peek(&n);
+  EXPECT_EQ(21u, n);
+  ASSERT_TRUE(m.start_sync_read(126, 10, IDS4, 1));
+  EXPECT_TRUE(port.shown.empty());
+  port.arrive(100000, status(1, 0, feedback(1, 222, 0)));
+  port.now = 100400;
+  EXPECT_TRUE(m.poll());
+  ASSERT_TRUE(m.all_ok());
+  EXPECT_EQ(222, m.reply(0).value_in_block(x::PRESENT_POSITION, 126));
 }
 
 }  // namespace

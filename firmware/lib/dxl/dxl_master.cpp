@@ -446,11 +446,18 @@ bool Master::poll() {
       return true;
     }
   }
-  uint8_t chunk[DXL_RX_CHUNK];
+  uint8_t copy[DXL_RX_CHUNK];
   for (int rounds = 0; rounds < 8; ++rounds) {  // bounded: a babbling bus cannot hold us here
-    size_t k = port_.read(chunk, sizeof chunk);
+    // In the port's buffer where it allows (no copy of every reply), else copied out.
+    size_t k;
+    const uint8_t* chunk = port_.peek(&k);
+    const bool in_place = chunk != 0;
+    if (!in_place) {
+      k = port_.read(copy, sizeof copy);
+      chunk = copy;
+    }
     if (k == 0) break;
-    if (k > sizeof chunk) k = sizeof chunk;
+    if (k > DXL_RX_CHUNK) k = DXL_RX_CHUNK;
     stats_.bytes_received += (uint32_t)k;
     // The expected reply, whole in the chunk, is taken at once; anything
     // else byte by byte (the decoders say which: take_whole() returns 0).
@@ -478,6 +485,7 @@ bool Master::poll() {
         else on_event(decoder_.feed(chunk[i++]), now);
       }
     }
+    if (in_place) port_.consume(k);
   }
   if (!busy_) return true;
   if (any_id_) {

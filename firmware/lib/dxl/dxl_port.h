@@ -16,6 +16,16 @@ class Port {
   virtual size_t write(const uint8_t* data, size_t len) = 0;
   // Copy out what has arrived (at most cap bytes), never blocks.
   virtual size_t read(uint8_t* data, size_t cap) = 0;
+  // What has arrived, in the port's own receive buffer (*n bytes there, 0 if
+  // none), for a board that can hand it out without a copy; 0 (the default):
+  // it cannot, and read() is used. The bytes stay put until consume() or
+  // discard_input().
+  virtual const uint8_t* peek(size_t* n) {
+    *n = 0;
+    return 0;
+  }
+  // The first n bytes peek() showed are taken.
+  virtual void consume(size_t n) { (void)n; }
   // Monotonic microseconds; wraps at 2^32, all comparisons are wrap-safe.
   virtual uint32_t micros() = 0;
   // Change the line rate; false if the board cannot do it.

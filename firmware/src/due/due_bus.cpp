@@ -2,7 +2,7 @@
 // from the start; read() hands out what lies between our tail and the PDC's
 // pointer and rewinds the buffer whenever it has been drained (the bus is
 // quiet between exchanges, and every transaction starts with
-// discard_input()). Transmit: two slots, the PDC's current and next buffer,
+// discard_input()); peek() shows the same bytes in place, consume() takes them. Transmit: two slots, the PDC's current and next buffer,
 // so a sync write and the sync read behind it can be queued back to back.
 // Standard headers and our own first: the Arduino core defines min, max,
 // abs and round as macros that break later C++ headers.
@@ -52,7 +52,7 @@ inline uint32_t addr(const uint8_t* p) {
 
 }  // namespace
 
-DueBus::DueBus() : rx_tail_(0), baud_(0), started_(false), rx_full_(0), line_errors_(0) {}
+DueBus::DueBus() : rx_tail_(0), rx_shown_(0), baud_(0), started_(false), rx_full_(0), line_errors_(0) {}
 
 bool DueBus::begin(uint32_t baud) {
   DueBaudDivisor d;
@@ -75,7 +75,7 @@ bool DueBus::begin(uint32_t baud) {
   PIO_Configure(PIOA, PIO_PERIPH_A, PIO_PA10A_RXD0 | PIO_PA11A_TXD0, PIO_DEFAULT);
   PIO_Configure(PIOB, PIO_PERIPH_A, PIO_PB25A_RTS0, PIO_DEFAULT);
 
-  rx_tail_ = 0;
+  rx_tail_ = rx_shown_ = 0;
   kUsart->US_RPR = addr(rx_);
   kUsart->US_RCR = DUE_BUS_RX_BYTES;
   kUsart->US_RNCR = 0;
@@ -124,21 +124,37 @@ size_t DueBus::write(const uint8_t* data, size_t len) {
   return n;
 }
 
-size_t DueBus::read(uint8_t* data, size_t cap) {
-  if (!started_ || !data || cap == 0) return 0;
+// In place: what lies between our tail and the PDC's pointer, which the PDC
+// never writes again until the buffer is rewound (after all of it is taken).
+const uint8_t* DueBus::peek(size_t* n) {
+  *n = 0;
+  if (!started_) return rx_;
   note_line_errors();
   uint32_t head = kUsart->US_RPR - addr(rx_);
   dma_barrier();
   if (head > DUE_BUS_RX_BYTES || head < rx_tail_) {
     // Cannot happen unless someone else programmed the PDC: start clean.
     discard_input();
-    return 0;
+    return rx_;
   }
-  size_t n = head - rx_tail_;
-  if (n > cap) n = cap;
-  memcpy(data, rx_ + rx_tail_, n);
+  rx_shown_ = head;
+  *n = head - rx_tail_;
+  return rx_ + rx_tail_;
+}
+
+void DueBus::consume(size_t n) {
+  if (n > rx_shown_ - rx_tail_) n = rx_shown_ - rx_tail_;  // never past what peek() showed
   rx_tail_ += n;
-  if (rx_tail_ == head) rewind_if_drained();
+  if (rx_tail_ == rx_shown_) rewind_if_drained();
+}
+
+size_t DueBus::read(uint8_t* data, size_t cap) {
+  if (!started_ || !data || cap == 0) return 0;
+  size_t n;
+  const uint8_t* p = peek(&n);
+  if (n > cap) n = cap;
+  memcpy(data, p, n);
+  consume(n);
   return n;
 }
 
@@ -153,7 +169,7 @@ void DueBus::rewind_if_drained() {
     if (kUsart->US_RCR == 0) ++rx_full_;  // it ran full: later bytes were lost
     kUsart->US_RPR = addr(rx_);
     kUsart->US_RCR = DUE_BUS_RX_BYTES;
-    rx_tail_ = 0;
+    rx_tail_ = rx_shown_ = 0;
   }
   kUsart->US_PTCR = US_PTCR_RXTEN;
 }
@@ -166,7 +182,7 @@ void DueBus::discard_input() {
   kUsart->US_RPR = addr(rx_);
   kUsart->US_RCR = DUE_BUS_RX_BYTES;
   kUsart->US_RNCR = 0;
-  rx_tail_ = 0;
+  rx_tail_ = rx_shown_ = 0;
   kUsart->US_CR = US_CR_RSTSTA;
   kUsart->US_PTCR = US_PTCR_RXTEN;
 }
@@ -197,7 +213,7 @@ bool DueBus::set_baud(uint32_t baud) {
   kUsart->US_RPR = addr(rx_);
   kUsart->US_RCR = DUE_BUS_RX_BYTES;
   kUsart->US_RNCR = 0;
-  rx_tail_ = 0;
+  rx_tail_ = rx_shown_ = 0;
   kUsart->US_CR = US_CR_RXEN | US_CR_TXEN;
   kUsart->US_PTCR = US_PTCR_RXTEN | US_PTCR_TXTEN;
   baud_ = baud;

@@ -23,6 +23,8 @@ class DueBus : public dxl::Port {
 
   size_t write(const uint8_t* data, size_t len) override;
   size_t read(uint8_t* data, size_t cap) override;
+  const uint8_t* peek(size_t* n) override;
+  void consume(size_t n) override;
   uint32_t micros() override;
   bool set_baud(uint32_t baud) override;
   uint32_t baud() const override { return baud_; }
@@ -40,6 +42,7 @@ class DueBus : public dxl::Port {
   uint8_t rx_[DUE_BUS_RX_BYTES];
   uint8_t tx_[2][DUE_BUS_TX_SLOT];
   uint32_t rx_tail_;   // next byte of rx_ to hand out
+  uint32_t rx_shown_;  // end of what the last peek() showed (rx_tail_ <= rx_shown_)
   uint32_t baud_;
   bool started_;
   uint32_t rx_full_;
