@@ -59,6 +59,42 @@ TEST(SimWire, ReplyReadableOnlyAfterItsStopBits) {
   EXPECT_EQ(bus.pending(), 0u);
 }
 
+// In place, as the master reads the Due's DueBus: only what has arrived is shown.
+TEST(SimWire, PeekShowsWhatHasArrivedAndConsumeTakesIt) {
+  SimClock clock(1000000000ull);
+  SimBus bus(clock);
+  EchoResponder echo;
+  bus.attach(&echo);
+  bus.set_baud(1000000);
+  const uint8_t req[4] = {1, 2, 3, 4};
+  ASSERT_EQ(bus.write(req, 4), 4u);
+  size_t n = 99;
+  const uint8_t* p = bus.peek(&n);
+  EXPECT_EQ(n, 0u);  // the reply's first byte ends at +70 us
+  clock.advance_to(1000000000ull + 80000);
+  p = bus.peek(&n);
+  ASSERT_EQ(n, 2u);
+  EXPECT_EQ(memcmp(p, req, 2), 0);
+  bus.consume(1);
+  clock.advance_to(1000000000ull + 100000);
+  p = bus.peek(&n);
+  ASSERT_EQ(n, 3u);
+  EXPECT_EQ(memcmp(p, req + 1, 3), 0);
+  uint8_t got[8];
+  ASSERT_EQ(bus.read(got, 2), 2u);  // read() hands out the same bytes
+  EXPECT_EQ(memcmp(got, req + 1, 2), 0);
+  bus.consume(9);  // never past what was shown
+  EXPECT_EQ(bus.pending(), 0u);
+  ASSERT_EQ(bus.write(req, 4), 4u);
+  clock.advance_to(clock.now_ns() + 200000);
+  bus.peek(&n);
+  EXPECT_EQ(n, 4u);
+  bus.discard_input();
+  bus.peek(&n);
+  EXPECT_EQ(n, 0u);
+  EXPECT_EQ(bus.pending(), 0u);
+}
+
 TEST(SimWire, CpuHoldTurnaroundAndLineOccupancyDelayTheFirstBit) {
   SimClock clock(0);
   SimBus bus(clock);

@@ -17,7 +17,7 @@ uint64_t sim_byte_end_ns(uint64_t start_ns, uint32_t baud, size_t k) {
 
 SimBus::SimBus(SimClock& clock)
     : clock_(clock), responder_(0), baud_(0), turnaround_ns_(0), hold_ns_(0), line_free_ns_(0), head_(0),
-      count_(0), garbled_(0), overflowed_(0), failed_(false) {}
+      count_(0), shown_(0), garbled_(0), overflowed_(0), failed_(false) {}
 
 bool SimBus::set_baud(uint32_t baud) {
   if (baud == 0) return false;
@@ -57,19 +57,35 @@ void SimBus::deliver(uint64_t start_ns, uint32_t baud, const uint8_t* data, size
   }
 }
 
-size_t SimBus::read(uint8_t* data, size_t cap) {
-  uint64_t now = clock_.now_ns();
-  size_t n = 0;
-  while (n < cap && count_ > 0 && rx_[head_].at_ns <= now) {
-    data[n++] = rx_[head_].value;
+const uint8_t* SimBus::peek(size_t* n) {
+  const uint64_t now = clock_.now_ns();
+  while (shown_ < sizeof shown_bytes_ && count_ > 0 && rx_[head_].at_ns <= now) {
+    shown_bytes_[shown_++] = rx_[head_].value;
     head_ = (head_ + 1) % NATIVE_SIM_RX_BYTES;
     --count_;
   }
+  *n = shown_;
+  return shown_bytes_;
+}
+
+void SimBus::consume(size_t n) {
+  if (n > shown_) n = shown_;
+  memmove(shown_bytes_, shown_bytes_ + n, shown_ - n);
+  shown_ -= n;
+}
+
+size_t SimBus::read(uint8_t* data, size_t cap) {
+  size_t n;
+  const uint8_t* p = peek(&n);
+  if (n > cap) n = cap;
+  memcpy(data, p, n);
+  consume(n);
   return n;
 }
 
 void SimBus::discard_input() {
-  uint64_t now = clock_.now_ns();
+  shown_ = 0;
+  const uint64_t now = clock_.now_ns();
   while (count_ > 0 && rx_[head_].at_ns <= now) {
     head_ = (head_ + 1) % NATIVE_SIM_RX_BYTES;
     --count_;

@@ -70,6 +70,10 @@ class SimBus : public dxl::Port {
 
   size_t write(const uint8_t* data, size_t len) override;
   size_t read(uint8_t* data, size_t cap) override;
+  // What has arrived by now, in place as the Due's DueBus shows it (moved
+  // out of the timed queue into a plain buffer the master decodes in).
+  const uint8_t* peek(size_t* n) override;
+  void consume(size_t n) override;
   uint32_t micros() override { return clock_.micros(); }
   bool set_baud(uint32_t baud) override;
   uint32_t baud() const override { return baud_; }
@@ -79,7 +83,7 @@ class SimBus : public dxl::Port {
   uint64_t line_free_ns() const { return line_free_ns_; }
   uint32_t garbled() const { return garbled_; }  // bytes dropped for a baud mismatch
   uint32_t overflowed() const { return overflowed_; }
-  size_t pending() const { return count_; }      // received, not read (arrived or not)
+  size_t pending() const { return count_ + shown_; }  // received, not taken (arrived or not)
 
  private:
   struct RxByte {
@@ -94,6 +98,8 @@ class SimBus : public dxl::Port {
   uint64_t line_free_ns_;
   RxByte rx_[NATIVE_SIM_RX_BYTES];
   size_t head_, count_;
+  uint8_t shown_bytes_[NATIVE_SIM_RX_BYTES];  // arrived, shown by peek(), not consumed
+  size_t shown_;
   uint32_t garbled_, overflowed_;
   bool failed_;
 };
