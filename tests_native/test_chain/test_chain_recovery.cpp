@@ -160,6 +160,30 @@ TEST_F(Recovery, ServoSilentInThePeriodicExchangeTakesTheChainOffline) {
   EXPECT_TRUE(rig.chain.online());
 }
 
+// The silence before a recovery is not counted after it: a servo that was
+// unplugged, plugged back and brought up again (every value read back) and
+// then misses one periodic reply is one lost reply, not a second of silence.
+// (It was: its silence clock still ran from before, and the chain went
+// offline at the first miss; a loaded CI machine's late reply did it.)
+TEST_F(Recovery, OneMissAfterARecoveryDoesNotTakeTheChainOfflineAgain) {
+  rig.bring_up();
+  rig.drain_in_flight();
+  rig.bus.unplug(3);
+  uint32_t t0 = rig.bus.now;
+  while (rig.bus.now - t0 < (PERSEUS_OFFLINE_SILENCE_MS + 50) * 1000u) ASSERT_TRUE(rig.next_fresh());
+  ASSERT_FALSE(rig.chain.online());
+  rig.bus.plug(3, 1000000);
+  ChainJobResult rb = rig.run_job(JOB_REBOOT);
+  ASSERT_TRUE(rb.ok) << rb.message;
+  ASSERT_TRUE(rig.chain.online());
+  rig.bus.servo(3).drop = 1;  // the first periodic reply after it is lost on the wire
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(rig.next_fresh());
+    EXPECT_TRUE(rig.chain.online()) << "exchange " << i;
+  }
+  EXPECT_EQ(0, rig.bus.servo(3).drop);  // the reply was dropped
+}
+
 // A torque on that lost a reply changed no configuration; the next one reads
 // it all back before anything moves.
 TEST_F(Recovery, TorqueOnFailingOnALostReplyKeepsTheChainOnlineAndTheNextReadsBack) {

@@ -611,6 +611,8 @@ bool Chain::job_step_start(uint32_t now_us) {
       return true;
     case OP_MARK_ONLINE:
       online_ = true;
+      // every actuator has just answered: silence from before counts no more
+      memset(silent_, 0, sizeof silent_);
       ++step_;
       return true;
     case OP_BRINGUP:
@@ -635,6 +637,7 @@ bool Chain::job_step_start(uint32_t now_us) {
         port_.discard_input();
         // still online only if every configured actuator answered where it should
         online_ = was_online_ && scan_found_all();
+        if (online_) memset(silent_, 0, sizeof silent_);  // every one of them answered the scan
         ++step_;
         sub_ = 0;
         return true;
