@@ -79,7 +79,7 @@ uint64_t g_now_us = 1000;
 // serve(), called between the measured calls, plays the servos: it takes the
 // instruction packets written and puts their replies in the receive buffer,
 // as if they had come over the wire during the period.
-class BenchChain : public dxl::Port {
+class BenchChain : public dxl::InPlacePort {
  public:
   static const uint8_t kCount = 4;
 
@@ -106,14 +106,6 @@ class BenchChain : public dxl::Port {
     size_t n = len < room ? len : room;
     memcpy(tx_ + tx_len_, data, n);
     tx_len_ += n;
-    return n;
-  }
-  size_t read(uint8_t* data, size_t cap) override {
-    size_t n;
-    const uint8_t* p = peek(&n);
-    if (n > cap) n = cap;
-    memcpy(data, p, n);
-    consume(n);
     return n;
   }
   const uint8_t* peek(size_t* n) override {

@@ -48,23 +48,7 @@ uint16_t crc16_byte(uint16_t crc, uint8_t byte) {
   return (uint16_t)crc_step(crc, byte);
 }
 
-// Every byte of the block in order; four at a time (the control cycle checks
-// about 120 bytes: the loop's branch per byte costs as much as the table look-up).
-uint16_t crc16(uint16_t crc, const uint8_t* data, size_t len) {
-  uint32_t c = crc;
-  const uint8_t* end = data + len;
-  while (end - data >= 4) {
-    c = crc_step(c, data[0]);
-    c = crc_step(c, data[1]);
-    c = crc_step(c, data[2]);
-    c = crc_step(c, data[3]);
-    data += 4;
-  }
-  while (data < end) {
-    c = crc_step(c, *data);
-    ++data;
-  }
-  return (uint16_t)c;
-}
+// The same loop as crc16_inline(), out of line for everyone else.
+uint16_t crc16(uint16_t crc, const uint8_t* data, size_t len) { return crc16_inline(crc, data, len); }
 
 }  // namespace dxl

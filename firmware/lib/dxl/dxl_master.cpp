@@ -38,7 +38,6 @@ Master::Master(Port& port)
     replies_[i].status = REPLY_PENDING;
     replies_[i].error = 0;
     replies_[i].len = 0;
-    expect_len_[i] = 0;
     early_[i] = false;
     want_[i].params = 0xFFFF;  // none: the first expect() sets it
   }
@@ -119,7 +118,6 @@ inline void Master::expect(uint8_t id, uint16_t len) {
   r.status = REPLY_PENDING;
   r.error = 0;
   r.len = 0;
-  expect_len_[n_] = len;
   early_[n_] = false;
   // the periodic read waits for the same packets every cycle: its header CRC is kept
   if (want_[n_].params != len || (uint8_t)want_[n_].head_hi != id) set_expected_status(&want_[n_], id, len);
@@ -201,8 +199,8 @@ void Master::begin_tx(uint32_t now) {
 // Delay Time (the e-manual does not say it does not), then its section, plus
 // the header while that has not come.
 uint32_t Master::deadline(uint8_t i) const {
-  uint32_t bytes = status_bytes(expect_len_[i]);
-  if (fast_) bytes = (uint32_t)expect_len_[i] + 4u + (fast_dec_.header_seen() ? 0u : 8u);
+  uint32_t bytes = status_bytes(want_[i].params);
+  if (fast_) bytes = (uint32_t)want_[i].params + 4u + (fast_dec_.header_seen() ? 0u : 8u);
   return ref_ + return_delay_us_ + wire_time_us(bytes, baud_) + margin_us_;
 }
 
@@ -242,7 +240,7 @@ inline void Master::fill_slot(uint8_t i, uint8_t id, uint8_t error, const uint8_
   r.len = n;
   if ((error & ERROR_RESULT_MASK) != RESULT_OK) {
     settle(i, REPLY_SERVO_ERROR);
-  } else if (param_len != expect_len_[i]) {
+  } else if (param_len != want_[i].params) {
     settle(i, REPLY_MALFORMED);
   } else {
     r.status = REPLY_OK;
@@ -299,7 +297,7 @@ void Master::on_event(StatusDecoder::Event ev, uint32_t now) {
         return;
       }
     replies_[n_].id = p.id;
-    expect_len_[n_] = 3;
+    set_expected_status(&want_[n_], p.id, 3);  // model number (2), firmware version (1)
     ++n_;
     fill((uint8_t)(n_ - 1), p);
     if (n_ == MAX_REPLIES) finish(now);

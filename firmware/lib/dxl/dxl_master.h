@@ -194,9 +194,8 @@ class Master {
   const uint8_t* tx_src_;  // the packet being sent: tx_, or the kept request req_
   size_t tx_len_, tx_done_;
   Reply replies_[MAX_REPLIES];
-  uint16_t expect_len_[MAX_REPLIES];
   bool early_[MAX_REPLIES];   // answered before the slots ahead of it
-  ExpectedStatus want_[MAX_REPLIES];  // each slot's packet, for take_in_turn()
+  ExpectedStatus want_[MAX_REPLIES];  // each slot's reply: its length, and header for take_in_turn()
   uint8_t n_, cur_;
   bool busy_, tx_complete_, any_id_;
   ReplyStatus slot_fault_;  // a broken packet seen while waiting for reply cur_

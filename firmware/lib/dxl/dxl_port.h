@@ -6,6 +6,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 namespace dxl {
 
@@ -39,6 +40,25 @@ class Port {
   // Never deleted through a Port*: no virtual destructor, so no operator
   // delete (and with it the heap) is linked into the firmware.
   ~Port() {}
+};
+
+// A port whose receive buffer is shown in place: read() is peek, copy, consume.
+class InPlacePort : public Port {
+ public:
+  size_t read(uint8_t* data, size_t cap) override {
+    if (!data || cap == 0) return 0;
+    size_t n;
+    const uint8_t* p = peek(&n);
+    if (n > cap) n = cap;
+    if (n > 0) memcpy(data, p, n);
+    consume(n);
+    return n;
+  }
+  const uint8_t* peek(size_t* n) override = 0;
+  void consume(size_t n) override = 0;
+
+ protected:
+  ~InPlacePort() {}
 };
 
 }  // namespace dxl

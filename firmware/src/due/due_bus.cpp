@@ -1,9 +1,9 @@
 // USART0 + PDC as a half-duplex RS-485 port. Receive: the PDC fills rx_
-// from the start; read() hands out what lies between our tail and the PDC's
-// pointer and rewinds the buffer whenever it has been drained (the bus is
-// quiet between exchanges, and every transaction starts with
-// discard_input()); peek() shows the same bytes in place, consume() takes them. Transmit: two slots, the PDC's current and next buffer,
-// so a sync write and the sync read behind it can be queued back to back.
+// from the start; peek() shows what lies between our tail and the PDC's
+// pointer, consume() takes it, and the buffer rewinds whenever it has been
+// drained (the bus is quiet between exchanges, and every transaction starts
+// with discard_input()). Transmit: two slots, the PDC's current and next
+// buffer, so a sync write and the sync read behind it can be queued back to back.
 // Standard headers and our own first: the Arduino core defines min, max,
 // abs and round as macros that break later C++ headers.
 #include "due_bus.h"
@@ -146,16 +146,6 @@ void DueBus::consume(size_t n) {
   if (n > rx_shown_ - rx_tail_) n = rx_shown_ - rx_tail_;  // never past what peek() showed
   rx_tail_ += n;
   if (rx_tail_ == rx_shown_) rewind_if_drained();
-}
-
-size_t DueBus::read(uint8_t* data, size_t cap) {
-  if (!started_ || !data || cap == 0) return 0;
-  size_t n;
-  const uint8_t* p = peek(&n);
-  if (n > cap) n = cap;
-  memcpy(data, p, n);
-  consume(n);
-  return n;
 }
 
 // Everything received has been handed out: start the buffer over, unless a

@@ -14,7 +14,7 @@
 #include "due_config.h"
 #include "dxl_port.h"
 
-class DueBus : public dxl::Port {
+class DueBus : public dxl::InPlacePort {
  public:
   DueBus();
   // Take USART0 and start it at baud; false if the divisor cannot make that rate.
@@ -22,7 +22,6 @@ class DueBus : public dxl::Port {
   bool started() const { return started_; }
 
   size_t write(const uint8_t* data, size_t len) override;
-  size_t read(uint8_t* data, size_t cap) override;
   const uint8_t* peek(size_t* n) override;
   void consume(size_t n) override;
   uint32_t micros() override;

@@ -74,15 +74,6 @@ void SimBus::consume(size_t n) {
   shown_ -= n;
 }
 
-size_t SimBus::read(uint8_t* data, size_t cap) {
-  size_t n;
-  const uint8_t* p = peek(&n);
-  if (n > cap) n = cap;
-  memcpy(data, p, n);
-  consume(n);
-  return n;
-}
-
 void SimBus::discard_input() {
   shown_ = 0;
   const uint64_t now = clock_.now_ns();

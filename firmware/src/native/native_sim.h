@@ -56,7 +56,7 @@ uint64_t sim_byte_end_ns(uint64_t start_ns, uint32_t baud, size_t k);
 // The servo bus on the simulated wire. write() charges the cycle's CPU time
 // (no byte goes out before hold_until), the master's RS-485 driver enable
 // (turnaround) and the line's occupancy, then asks the responder.
-class SimBus : public dxl::Port {
+class SimBus : public dxl::InPlacePort {
  public:
   explicit SimBus(SimClock& clock);
   void attach(SimResponder* r) { responder_ = r; }
@@ -69,7 +69,6 @@ class SimBus : public dxl::Port {
   void deliver(uint64_t start_ns, uint32_t baud, const uint8_t* data, size_t len);
 
   size_t write(const uint8_t* data, size_t len) override;
-  size_t read(uint8_t* data, size_t cap) override;
   // What has arrived by now, in place as the Due's DueBus shows it (moved
   // out of the timed queue into a plain buffer the master decodes in).
   const uint8_t* peek(size_t* n) override;
