@@ -49,7 +49,9 @@ def test_baud_change_moves_the_chain_and_back(loop_rig):  # noqa: F811
 
     res = lu.run_until_end(link, "PUSH", "smooth", timeout=60)
     assert res.outcome == "finished", res.end
-    goals = lu.sync_goals(r.chain.record, res.t_cmd)
+    # the end line comes over the link, the goals over the bus: read the
+    # record once it holds the traffic from after the end line arrived
+    goals = lu.sync_goals(lu.record_after(r.chain, time.monotonic()), res.t_cmd)
     last = lu.to_bus(lu.trj.read(lu.preset("push")).counts[-1])
     assert goals and goals[-1][1] == tuple(last[i] for i in lu.IDS), goals[-1:]
     fast = [i for i in r.chain.record.instructions if i["t"] >= res.t_cmd and i["instruction"] == "sync_write"]

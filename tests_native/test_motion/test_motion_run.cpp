@@ -2,6 +2,7 @@
 // approach, stop, late cycles, the gripper's schedule.
 #include <gtest/gtest.h>
 #include <math.h>
+#include <algorithm>
 
 #include "motion_rig.h"
 
@@ -507,4 +508,59 @@ TEST(MotionTracking, CatchUpAfterLateCycleIsNotATrackingFault) {
   EXPECT_EQ(RESULT_FINISHED, rig.ex.summary().result) << Executor::cause_name(rig.ex.summary().fail_cause);
   EXPECT_EQ(1u, rig.ex.summary().late_cycles);
   EXPECT_LE(rig.ex.summary().actual_ms, 1300u);
+}
+
+// A smooth run is finished only once the last waypoint's goal itself has gone
+// on the bus. The last segment moves R1 by one count, so the arm is within the
+// step tolerance of the end before the end's goal is written; the bus is busy
+// from that segment's start until some cycles after the trajectory's end (a
+// loaded host), at every control rate the firmware runs. The full loop saw
+// `finished` with the goal one count off (2047 written, 2048 in the file).
+TEST(MotionSmooth, FinishedOnlyWithTheLastWaypointsGoalOnTheBus) {
+  const uint32_t periods_us[] = {1000, 2000, 5000, 10000, 20000, 50000};
+  for (uint32_t period : periods_us) {
+    for (uint32_t busy_after_end = 0; busy_after_end <= 4; busy_after_end++) {
+      Rig rig;
+      rig.period_us = period;
+      const uint32_t last_ms = 1200 + 2 * period / 1000;   // the one-count segment: two cycles
+      memset(&g_traj, 0, sizeof(g_traj));
+      g_traj.count = 4;
+      for (int i = 0; i < PERSEUS_CHANNELS; i++) g_traj.ids[i] = (uint8_t)(i + 1);
+      const uint32_t t_ms[4] = {0, 1000, 1200, last_ms};
+      const uint16_t r1[4] = {1800, 2047, 2047, 2048};
+      for (int k = 0; k < 4; k++) {
+        g_traj.wp[k].t_ms = t_ms[k];
+        g_traj.wp[k].goal[0] = 2048;
+        g_traj.wp[k].goal[1] = r1[k];
+        g_traj.wp[k].goal[2] = 2048;
+        g_traj.wp[k].goal[3] = 1025;
+      }
+      rig.place_at(g_traj.wp[0]);
+      ASSERT_TRUE(rig.ex.start(g_traj, MODE_SMOOTH, rig.fb, rig.now_us, nullptr));
+      uint16_t on_bus[PERSEUS_CHANNELS] = {0, 0, 0, 0};
+      bool in_smooth = false, finished_checked = false;
+      uint32_t smooth_since = 0;
+      for (int n = 0; n < 20000 && rig.ex.running(); n++) {
+        uint32_t t = in_smooth ? rig.now_us - smooth_since : 0;
+        rig.busy = in_smooth && t >= 1200000u && t < last_ms * 1000u + busy_after_end * period + 1;
+        size_t before = rig.events.size();
+        CycleRecord r = rig.tick();
+        if (!in_smooth && r.phase_after == PHASE_SMOOTH) {
+          in_smooth = true;
+          smooth_since = r.now_us;
+        }
+        if (r.out.write_goals && !rig.busy) memcpy(on_bus, r.out.goal, sizeof on_bus);
+        for (size_t k = before; k < rig.events.size(); k++) {
+          if (rig.events[k].type != EV_FINISHED) continue;
+          finished_checked = true;
+          for (int i = 0; i < PERSEUS_CHANNELS; i++)
+            EXPECT_EQ(g_traj.wp[3].goal[i], on_bus[i])
+                << "finished with channel " << i << " of the last waypoint not on the bus; period "
+                << period << " us, busy until " << busy_after_end << " cycles after the end";
+        }
+      }
+      ASSERT_TRUE(finished_checked) << "period " << period << " busy " << busy_after_end;
+      EXPECT_EQ(RESULT_FINISHED, rig.ex.summary().result);
+    }
+  }
 }

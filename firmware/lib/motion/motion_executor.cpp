@@ -464,6 +464,9 @@ void Executor::cycle_smooth(uint32_t now_us, const ChainFeedback& fb) {
     if (t >= planned_us_) {
       settling_ = true;
       settle_start_us_ = now_us;
+      // from here on every goal is the last waypoint's; the run ends only
+      // once one of them is on the bus (a busy cycle can skip the write)
+      goal_on_bus_ = false;
     }
   }
   if (settling_) {
@@ -476,7 +479,7 @@ void Executor::cycle_smooth(uint32_t now_us, const ChainFeedback& fb) {
   uint8_t worst;
   int32_t error;
   bool there = motion_all_within(fb, last.goal, cfg_.step_tolerance, &worst, &error);
-  if (there && next_wp_ >= traj_->count) {
+  if (there && next_wp_ >= traj_->count && goal_on_bus_) {
     finish(now_us, fb);
   } else if (since(now_us, settle_start_us_) > cfg_.settle_timeout_ms * 1000UL) {
     fail(now_us, fb, CAUSE_SETTLE_TIMEOUT, worst, error);

@@ -129,7 +129,7 @@ class Executor {
   TrajCursor cursor_;
   uint32_t planned_us_;
   uint16_t next_wp_;            // smooth: next waypoint time to pass; step: waypoint commanded
-  bool goal_on_bus_;            // step: waypoint next_wp_'s goal has been written at least once
+  bool goal_on_bus_;            // step: waypoint next_wp_'s goal written; smooth: the last waypoint's, once settling
   GoalHistory history_;
   // The goal of tracking_lag_cycles ago, which the stall and tracking checks
   // both judge against: read from history_ once a cycle (lag_ok_: there was one).
