@@ -66,7 +66,7 @@ class IdleBoard : public Board {
   // slot LINK_MAX_TCP_SESSIONS: the stop gate
   hostlink::LinkStream* tcp_slot(uint8_t slot) override { return &tcp_[slot % (LINK_MAX_TCP_SESSIONS + 1)]; }
   void network_start(const char*, const char*, uint16_t) override {}
-  void network_service(int, const char*) override {}
+  void network_service(hostlink::SlotChooser&) override {}
   const char* network_state() override { return "off"; }
   uint32_t millis() override { return port_.micros() / 1000u; }
   uint32_t micros() override { return port_.micros(); }

@@ -72,6 +72,7 @@ class TestBoard : public Board {
   std::string ssid;
   uint16_t port = 0;
   int last_free_slot = -2;
+  bool connection_waiting = true;  // the board has a client waiting to be accepted
 
   TestBoard() {
     card.dirs.insert("");
@@ -89,7 +90,9 @@ class TestBoard : public Board {
     ssid = s ? s : "";
     port = p;
   }
-  void network_service(int free_slot, const char*) override { last_free_slot = free_slot; }
+  void network_service(hostlink::SlotChooser& slots) override {
+    if (connection_waiting) last_free_slot = slots.free_tcp_slot();
+  }
   const char* network_state() override { return "off"; }
   uint32_t millis() override { return servo_bus.now / 1000u; }
   uint32_t micros() override { return servo_bus.now; }

@@ -66,6 +66,24 @@ class FakeStream : public LinkStream {
   }
 };
 
+// The UDP stop port: datagrams the test queues, replies the device sent.
+class FakeDatagram : public DatagramPort {
+ public:
+  std::vector<std::string> in;
+  size_t next = 0;
+  std::vector<std::string> replies;
+  void queue(const std::string& d) { in.push_back(d); }
+  size_t waiting() const { return in.size() - next; }
+  size_t receive(uint8_t* buf, size_t cap) override {
+    if (next == in.size()) return 0;
+    const std::string& d = in[next++];
+    size_t n = d.size() < cap ? d.size() : cap;
+    memcpy(buf, d.data(), n);
+    return n;
+  }
+  void reply(const uint8_t* buf, size_t n) override { replies.push_back(std::string(reinterpret_cast<const char*>(buf), n)); }
+};
+
 // Counting bytes: every challenge differs, and tests can predict them.
 class FakeEntropy : public Entropy {
  public:

@@ -58,6 +58,16 @@ struct Rig {
     return tcp[i];
   }
 
+  // The board lets go of a connection the hub closed, and the same client
+  // connects to that slot again.
+  int reconnects = 0;
+  void reconnect(int i) {
+    ++reconnects;
+    service();
+    ASSERT_EQ(hub.free_tcp_slot(), i);
+    connect(i);
+  }
+
   void disconnect(int i) {
     tcp[i].up = false;
     service();
@@ -67,6 +77,12 @@ struct Rig {
 
   // Send one line; service until its closing line comes; return every line seen.
   std::vector<std::string> exchange(FakeStream& s, const std::string& line, int max_calls = 500) {
+    // a client the device closed (a keyless session's lifetime) connects
+    // again and sends its line once more
+    int slot = -1;
+    for (int i = 0; i < LINK_MAX_TCP_SESSIONS; ++i)
+      if (&s == &tcp[i]) slot = i;
+    if (slot >= 0 && s.closed_by_device && !s.up) reconnect(slot);
     s.send(line + "\n");
     std::vector<std::string> all;
     for (int i = 0; i < max_calls; ++i) {
@@ -74,6 +90,10 @@ struct Rig {
       for (const std::string& l : s.take_lines()) {
         all.push_back(l);
         if (is_final(l)) return all;
+      }
+      if (slot >= 0 && s.closed_by_device && !s.up) {
+        reconnect(slot);
+        s.send(line + "\n");
       }
     }
     ADD_FAILURE() << "no reply to '" << line << "'";
@@ -100,9 +120,14 @@ struct Rig {
 
   // Full challenge-response with key k; returns the closing line of the answer.
   std::string auth(FakeStream& s, const uint8_t* k = nullptr) {
-    std::string ch = cmd(s, "auth");
-    if (ch.compare(0, 13, "ok challenge ") != 0) return ch;
-    return cmd(s, "auth " + answer(ch, k ? k : key));
+    for (int attempt = 0;; ++attempt) {
+      int before = reconnects;
+      std::string ch = cmd(s, "auth");
+      if (ch.compare(0, 13, "ok challenge ") != 0) return ch;
+      std::string r = cmd(s, "auth " + answer(ch, k ? k : key));
+      // the session reached its lifetime between challenge and answer: a new one
+      if (reconnects == before || attempt > 0 || r.rfind("error auth: no challenge outstanding", 0) != 0) return r;
+    }
   }
 };
 

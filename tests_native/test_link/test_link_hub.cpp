@@ -457,6 +457,8 @@ TEST(Control, SlotsAndBusy) {
   r.connect(1);
   EXPECT_EQ(r.hub.free_tcp_slot(), 2);
   r.connect(2);
+  EXPECT_EQ(r.hub.free_tcp_slot(), LinkHub::WAIT_SLOT);  // keyless and new: the newcomer waits its turn
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(r.auth(r.tcp[i]), "ok authenticated");
   EXPECT_EQ(r.hub.free_tcp_slot(), LinkHub::WAIT_SLOT);  // every session taken: a moment for a close in flight
   r.service(2, LINK_GATE_DEFER_MS);
   EXPECT_EQ(r.hub.free_tcp_slot(), LinkHub::GATE_SLOT);  // then the stop gate

@@ -18,9 +18,14 @@ bool has_prefix(const std::vector<std::string>& v, const std::string& prefix) {
   return false;
 }
 
-// Fill every TCP session with a silent stranger.
+// Fill every TCP session with an authenticated client that then says
+// nothing (keyless ones make room for a newcomer: see Preempt.* below).
 void fill_sessions(Rig& r) {
-  for (int i = 0; i < LINK_MAX_TCP_SESSIONS; ++i) r.connect(i);
+  for (int i = 0; i < LINK_MAX_TCP_SESSIONS; ++i) {
+    r.connect(i);
+    ASSERT_EQ(r.auth(r.tcp[i]), "ok authenticated");
+    r.tcp[i].take_lines();
+  }
 }
 
 std::string crc_of(const std::string& d) {
@@ -98,28 +103,38 @@ TEST(Sessions, GateStopWithoutLineEndBeforeHalfClose) {
 
 // --- quiet sessions
 
-TEST(Sessions, QuietStrangerIsClosedEvenWhenDrippingBytes) {
-  Rig r;
-  FakeStream& t = r.connect(0);
-  // one byte a second, never a line end
-  for (uint32_t ms = 0; ms + 1000 < LINK_IDLE_UNAUTH_MS; ms += 1000) {
-    t.send("x");
-    r.service(1, 1000);
+// An unauthenticated session lives LINK_UNAUTH_LIFETIME_MS from its connect,
+// whatever it sends: the property is tested against each behaviour a
+// stranger may show (the documented keep-alive among them, which used to
+// keep a keyless session open for ever).
+TEST(Sessions, StrangerIsClosedAtItsLifetimeWhateverItSends) {
+  const char* const behaviours[] = {"", "x", "\n", "status\n", "help\n", "garbage \x01\x02\n", "half a li"};
+  for (const char* what : behaviours) {
+    Rig r;
+    FakeStream& t = r.connect(0);
+    uint32_t t0 = r.now;
+    while (r.now - t0 + 1000 < LINK_UNAUTH_LIFETIME_MS) {
+      t.send(what);
+      r.service(1, 1000);
+      t.take_lines();
+    }
+    EXPECT_FALSE(t.closed_by_device) << "behaviour '" << what << "'";
+    r.service(3, 1000);
+    EXPECT_TRUE(t.closed_by_device) << "behaviour '" << what << "'";
+    EXPECT_TRUE(has_prefix(t.take_lines(), "* closing tcp1: not authenticated within 30.0 s of connecting"))
+        << "behaviour '" << what << "'";
+    r.service();
+    EXPECT_EQ(r.hub.free_tcp_slot(), 0);
+    ASSERT_EQ(r.handler.ended.size(), 1u);
   }
-  EXPECT_FALSE(t.closed_by_device);
-  r.service(3, 1000);
-  EXPECT_TRUE(t.closed_by_device);
-  EXPECT_TRUE(has_prefix(t.take_lines(), "* closing tcp1: no command for 30.0 s"));
-  r.service();
-  EXPECT_EQ(r.hub.free_tcp_slot(), 0);
-  ASSERT_EQ(r.handler.ended.size(), 1u);
 }
 
-TEST(Sessions, BlankLineIsAKeepAlive) {
+TEST(Sessions, BlankLineIsAnAuthenticatedSessionsKeepAlive) {
   Rig r;
   FakeStream& t = r.connect(0);
+  ASSERT_EQ(r.auth(t), "ok authenticated");
   for (int i = 0; i < 10; ++i) {
-    r.service(1, LINK_IDLE_UNAUTH_MS / 2);
+    r.service(1, LINK_IDLE_AUTH_MS / 2);
     t.send("\n");
     r.service(2);
   }
@@ -127,11 +142,181 @@ TEST(Sessions, BlankLineIsAKeepAlive) {
   EXPECT_EQ(r.cmd(t, "status"), "ok status");
 }
 
+// --- a newcomer makes room (issue 21 §1): the operator always gets a session
+
+TEST(Preempt, NewcomerClosesTheOldestKeylessSessionOnceItHadItsChance) {
+  Rig r;
+  r.connect(0);
+  r.service(1, 300);
+  r.connect(1);
+  r.service(1, 300);
+  r.connect(2);
+  // all three keyless and younger than LINK_PREEMPT_MIN_AGE_MS: the newcomer waits
+  EXPECT_EQ(r.hub.free_tcp_slot(), LinkHub::WAIT_SLOT);
+  EXPECT_FALSE(r.tcp[0].closed_by_device);
+  r.service(1, LINK_PREEMPT_MIN_AGE_MS - 600);
+  EXPECT_EQ(r.hub.free_tcp_slot(), LinkHub::WAIT_SLOT);  // tcp1 is 600 ms short of it... almost
+  r.service(1, 600);
+  EXPECT_EQ(r.hub.free_tcp_slot(), 0);  // the oldest, not the first in the table
+  EXPECT_TRUE(r.tcp[0].closed_by_device);
+  EXPECT_TRUE(has_prefix(r.tcp[0].take_lines(), "* closing tcp1: every session is in use and a newer connection"));
+  EXPECT_FALSE(r.tcp[1].closed_by_device);
+  EXPECT_FALSE(r.tcp[2].closed_by_device);
+}
+
+TEST(Preempt, OldestIsChosenByAgeNotBySlot) {
+  Rig r;
+  r.connect(2);
+  r.service(1, 200);
+  r.connect(0);
+  r.service(1, 200);
+  r.connect(1);
+  r.service(1, LINK_PREEMPT_MIN_AGE_MS);
+  r.service();
+  EXPECT_EQ(r.hub.free_tcp_slot(), 2);
+  EXPECT_TRUE(r.tcp[2].closed_by_device);
+  EXPECT_FALSE(r.tcp[0].closed_by_device);
+}
+
+TEST(Preempt, AuthenticatedSessionsAreNeverPreempted) {
+  Rig r;
+  FakeStream& a = r.connect(0);
+  ASSERT_EQ(r.auth(a), "ok authenticated");
+  r.connect(1);
+  FakeStream& c = r.connect(2);
+  ASSERT_EQ(r.auth(c), "ok authenticated");
+  r.service(1, 10 * LINK_PREEMPT_MIN_AGE_MS);
+  r.service();
+  EXPECT_EQ(r.hub.free_tcp_slot(), 1);  // the one keyless session, though the others are older
+  EXPECT_FALSE(a.closed_by_device);
+  EXPECT_FALSE(c.closed_by_device);
+  r.connect(1);
+  ASSERT_EQ(r.auth(r.tcp[1]), "ok authenticated");
+  r.service(1, 10 * LINK_PREEMPT_MIN_AGE_MS);
+  // every session authenticated: the newcomer goes to the stop gate, nobody is closed
+  int slot = r.hub.free_tcp_slot();
+  r.service(2, LINK_GATE_DEFER_MS);
+  if (slot == LinkHub::WAIT_SLOT) slot = r.hub.free_tcp_slot();
+  EXPECT_EQ(slot, LinkHub::GATE_SLOT);
+  for (int i = 0; i < LINK_MAX_TCP_SESSIONS; ++i) EXPECT_FALSE(r.tcp[i].closed_by_device) << i;
+}
+
+// Asking is what makes room: a board that asks only when someone waits
+// closes nobody while nobody waits (the hub's service never pre-empts).
+TEST(Preempt, NoNewcomerNoPreemption) {
+  Rig r;
+  for (int i = 0; i < LINK_MAX_TCP_SESSIONS; ++i) r.connect(i);
+  r.service(20, LINK_PREEMPT_MIN_AGE_MS);
+  for (int i = 0; i < LINK_MAX_TCP_SESSIONS; ++i) EXPECT_FALSE(r.tcp[i].closed_by_device) << i;
+}
+
+// The operator's fresh session survives any number of strangers arriving
+// after it for LINK_PREEMPT_MIN_AGE_MS, and for good once authenticated.
+TEST(Preempt, OperatorAuthenticatesWhileStrangersKeepArriving) {
+  Rig r;
+  for (int i = 0; i < LINK_MAX_TCP_SESSIONS; ++i) r.connect(i);
+  r.service(1, LINK_PREEMPT_MIN_AGE_MS);
+  r.service();
+  int slot = r.hub.free_tcp_slot();
+  ASSERT_GE(slot, 0);
+  FakeStream& op = r.connect(slot);
+  for (int k = 0; k < 50; ++k) {  // a stranger every 20 ms takes whatever it may
+    r.service(1, 20);
+    int s = r.hub.free_tcp_slot();
+    if (s >= 0 && s < LINK_MAX_TCP_SESSIONS) r.connect(s);
+    if (k == 10) ASSERT_EQ(r.auth(op), "ok authenticated");
+  }
+  EXPECT_FALSE(op.closed_by_device);
+  EXPECT_EQ(r.cmd(op, "torque on"), "ok torque");
+}
+
+// --- UDP stop
+
+TEST(DatagramStop, StopIsDoneAndAnsweredToItsSender) {
+  Rig r;
+  FakeDatagram d;
+  r.hub.attach_datagram(&d);
+  d.queue("stop\n");
+  r.service();
+  EXPECT_EQ(r.handler.stops, 1);
+  EXPECT_EQ(d.replies, std::vector<std::string>{"ok stopped: arm halted\n"});
+  d.queue("stop");  // no line end, and CRLF
+  d.queue("stop\r\n");
+  r.service();
+  EXPECT_EQ(r.handler.stops, 3);
+}
+
+TEST(DatagramStop, NothingButStopIsTaken) {
+  Rig r;
+  FakeDatagram d;
+  r.hub.attach_datagram(&d);
+  d.queue("torque on\n");
+  d.queue(std::string("\x01\x02\xff", 3));
+  d.queue(std::string(500, 'a'));
+  r.service();
+  EXPECT_EQ(r.handler.stops, 0);
+  EXPECT_TRUE(r.handler.commands.empty());
+  ASSERT_EQ(d.replies.size(), 3u);
+  EXPECT_EQ(d.replies[0].substr(0, 35), "error udp: only 'stop' is taken ove");
+  EXPECT_EQ(d.replies[1].substr(0, 40), "error udp: a datagram is one line of pri");
+  EXPECT_EQ(d.replies[2].substr(0, 40), "error udp: a datagram is one line of pri");
+}
+
+// A flood of junk costs bounded work per service and cannot hide a stop.
+TEST(DatagramStop, StopInAFloodIsDoneWithinAFewServices) {
+  Rig r;
+  FakeDatagram d;
+  r.hub.attach_datagram(&d);
+  for (int i = 0; i < 200; ++i) d.queue("status\n");
+  d.queue("stop\n");
+  for (int i = 0; i < 200; ++i) d.queue("garbage\n");
+  int calls = 0;
+  while (r.handler.stops == 0 && calls < 1000) {
+    size_t before = d.waiting();
+    r.service();
+    EXPECT_LE(before - d.waiting(), (size_t)LINK_DATAGRAM_BURST);
+    ++calls;
+  }
+  EXPECT_EQ(r.handler.stops, 1);
+  EXPECT_EQ(calls, (200 + LINK_DATAGRAM_BURST) / LINK_DATAGRAM_BURST);
+}
+
+// Every session full and a stranger in the gate: the datagram stop still works.
+TEST(DatagramStop, WorksWhenEverySessionAndTheGateAreTaken) {
+  Rig r;
+  fill_sessions(r);
+  r.gate.up = true;  // a silent client holds the gate
+  FakeDatagram d;
+  r.hub.attach_datagram(&d);
+  r.service(2);
+  d.queue("stop\n");
+  r.service();
+  EXPECT_EQ(r.handler.stops, 1);
+  EXPECT_EQ(d.replies.size(), 1u);
+}
+
+// --- what the board may sleep on
+
+TEST(Sessions, ASessionWaitingForOutputRoomTakesNoInput) {
+  Rig r;
+  FakeStream& t = r.connect(0);
+  t.write_limit = 0;  // reads nothing
+  EXPECT_TRUE(r.hub.takes_input(0));
+  for (int i = 0; i < 200; ++i) t.send("help\n");
+  r.service(200);
+  EXPECT_FALSE(r.hub.takes_input(0)) << "its input would wake a sleeping loop at once, forever";
+  EXPECT_TRUE(r.hub.has_output(0));
+  t.write_limit = (size_t)-1;  // it reads again
+  r.service(50);
+  EXPECT_TRUE(r.hub.takes_input(0) || t.unread() > 0);
+}
+
 TEST(Sessions, DeadControllerLosesControlInBoundedTime) {
   Rig r;
   FakeStream& a = r.connect(0);
   FakeStream& b = r.connect(1);
   ASSERT_EQ(r.auth(a), "ok authenticated");
+  ASSERT_EQ(r.auth(b), "ok authenticated");  // b stays: a keyless one would reach its lifetime
   ASSERT_EQ(r.cmd(a, "torque on"), "ok torque");
   ASSERT_EQ(r.hub.controller(), 1);
   b.take_lines();
@@ -143,7 +328,6 @@ TEST(Sessions, DeadControllerLosesControlInBoundedTime) {
   EXPECT_EQ(r.hub.controller(), LinkHub::NO_SESSION);
   EXPECT_TRUE(a.closed_by_device);
   EXPECT_TRUE(has_prefix(b.take_lines(), "* tcp1 released control (quiet)"));
-  ASSERT_EQ(r.auth(b), "ok authenticated");
   EXPECT_EQ(r.cmd(b, "torque off"), "ok torque");
 }
 
@@ -154,7 +338,7 @@ TEST(Sessions, PeerThatNeverReadsItsReplyHoldsNoSlot) {
   r.handler.pager.lines = 100000;
   t.write_limit = 0;  // takes nothing
   t.send("log big\n");
-  r.service(LINK_IDLE_UNAUTH_MS / 500 + 10, 500);
+  r.service(LINK_UNAUTH_LIFETIME_MS / 500 + 10, 500);
   EXPECT_TRUE(t.closed_by_device);
   EXPECT_TRUE(r.handler.pager.cancelled);
 }
@@ -391,7 +575,7 @@ TEST(Sessions, QuietUploadAndGateTimersAreWrapSafe) {
     r.service(1, 1000);
   }
   EXPECT_FALSE(t.closed_by_device);
-  r.service(LINK_IDLE_UNAUTH_MS / 1000 + 3, 1000);
+  r.service(LINK_UNAUTH_LIFETIME_MS / 1000 + 3, 1000);
   EXPECT_TRUE(t.closed_by_device);
   // the gate closes in LINK_GATE_MS across the wrap too
   Rig g;

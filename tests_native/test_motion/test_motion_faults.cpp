@@ -308,6 +308,7 @@ TEST(MotionEvents, QueueKeepsOldestAndCountsOverflow) {
   for (int k = 0; k < 100 && (k == 0 || rig.ex.running()); k++) {   // nobody polls
     rig.ex.cycle(rig.now_us, rig.fb, &out, nullptr);
     for (int i = 0; i < 4; i++) rig.plant.ax[i].target = out.goal[i];
+    rig.ex.goals_written();  // the goals went on the bus
     rig.plant.advance(10000);
     rig.exchange();
     rig.now_us += 10000;

@@ -298,6 +298,7 @@ void App::setup() {
   hub_.attach_console(board_.console());
   for (uint8_t i = 0; i < LINK_MAX_TCP_SESSIONS; ++i) hub_.attach_tcp(i, board_.tcp_slot(i));
   hub_.attach_gate(board_.tcp_slot(LinkHub::GATE_SLOT));  // stop still works when every session is taken
+  hub_.attach_datagram(board_.datagram());                 // and over UDP, where no client holds anything
   hub_.set_key(settings_.link_key, settings_.link_key_valid ? sizeof settings_.link_key : 0);
   board_.network_start(settings_.wifi_ssid, settings_.wifi_password, settings_.tcp_port);
 
@@ -648,7 +649,7 @@ void App::loop() {
     banner_due_ = false;
     say_banner();
   }
-  board_.network_service(hub_.free_tcp_slot(), LinkHub::busy_line());
+  board_.network_service(hub_);
 }
 
 void App::drain_notices() {

@@ -128,6 +128,12 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   dxl::Master master_;
   Chain chain_;
   hostlink::LinkHub hub_;
+
+ public:
+  // The board's loop sleeps on what the link can serve (native poll set).
+  const hostlink::LinkHub& link() const { return hub_; }
+
+ private:
   std::atomic<uint32_t> period_us_;   // the control period in use (loop side reads it for status)
   bool period_fast_;           // period_us_ was fitted to a Fast Sync Read
   Executor executor_;

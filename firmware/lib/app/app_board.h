@@ -21,10 +21,12 @@ class Board {
   virtual hostlink::LinkStream* tcp_slot(uint8_t slot) = 0;
   // Join the network and listen (Due: WiFi; Linux: the --tcp address). Never blocks.
   virtual void network_start(const char* ssid, const char* password, uint16_t port) = 0;
-  // Bounded network housekeeping: accept a waiting client into free_slot
-  // (refuse it with busy_line when free_slot is -1, leave it waiting when it
-  // is -2, LinkHub::WAIT_SLOT), rejoin after a drop.
-  virtual void network_service(int free_slot, const char* busy_line) = 0;
+  // Bounded network housekeeping: when a client waits, ask slots for its
+  // slot and accept it there (refuse it with slots.refuse_line() on -1,
+  // leave it waiting on -2, LinkHub::WAIT_SLOT); rejoin after a drop.
+  virtual void network_service(hostlink::SlotChooser& slots) = 0;
+  // The connectionless stop port (UDP on the link port), nullptr if none.
+  virtual hostlink::DatagramPort* datagram() { return nullptr; }
   // One line for `status`: "off", "joining NET", "listening on 10.0.0.5:7777".
   virtual const char* network_state() = 0;
   virtual uint32_t millis() = 0;

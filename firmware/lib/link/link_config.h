@@ -110,8 +110,8 @@
 // way. Three silent strangers must not hold every slot for long, and a
 // controller whose laptop dropped off the WiFi without closing must lose
 // control: the Due's WiFi shield reports no dead peer by itself.
-#ifndef LINK_IDLE_UNAUTH_MS
-#define LINK_IDLE_UNAUTH_MS 30000UL   // unauthenticated: closed after 30 s quiet
+#ifndef LINK_UNAUTH_LIFETIME_MS
+#define LINK_UNAUTH_LIFETIME_MS 30000UL  // unauthenticated: closed 30 s after connecting, whatever it sends
 #endif
 #ifndef LINK_IDLE_AUTH_MS
 #define LINK_IDLE_AUTH_MS 120000UL    // authenticated (controller too): closed, control released, after 2 min
@@ -129,6 +129,23 @@
 #ifndef LINK_GATE_MS
 #define LINK_GATE_MS 3000UL
 #endif
+// A newcomer finding every session taken closes the unauthenticated session
+// that has been connected longest, once that one has had this long to
+// authenticate: a keyless client can hold a slot for this long at most
+// while others wait, and the operator's fresh session is never the first to
+// go. Connections wait in the listener's queue meanwhile (first come, first
+// served), so N reconnecting strangers delay a newcomer by about
+// N x this / LINK_MAX_TCP_SESSIONS. Authenticated sessions are never pre-empted.
+#ifndef LINK_PREEMPT_MIN_AGE_MS
+#define LINK_PREEMPT_MIN_AGE_MS 1000UL
+#endif
+
+// Datagrams (UDP `stop`) taken in one service() call: a flood costs bounded
+// work per loop, and a stop among them is acted on within a few loops.
+#ifndef LINK_DATAGRAM_BURST
+#define LINK_DATAGRAM_BURST 8
+#endif
+
 // A newcomer finding every session taken waits this long before it goes to
 // the gate: a session whose peer has just closed is freed meanwhile (quick
 // reconnects are then never refused). Short beside any stop reaction.

@@ -61,6 +61,7 @@ LinkHub::LinkHub(CommandHandler& handler, UploadSink& sink, Entropy& entropy)
     : handler_(handler),
       sink_(sink),
       entropy_(entropy),
+      datagram_(nullptr),
       full_seen_(false),
       full_since_(0),
       now_(0),
@@ -97,6 +98,8 @@ void LinkHub::attach_tcp(uint8_t slot, LinkStream* s) {
 }
 
 void LinkHub::attach_gate(LinkStream* s) { gate_.stream_ = s; }
+
+void LinkHub::attach_datagram(DatagramPort* p) { datagram_ = p; }
 
 bool LinkHub::set_key(const uint8_t* key, size_t len) {
   memset(key_, 0, sizeof key_);
@@ -142,6 +145,26 @@ int LinkHub::free_tcp_slot() {
     full_seen_ = false;
     return slot;
   }
+  // Every slot taken. A keyless session that has had its chance makes room
+  // (the oldest first); if the keyless ones are all new, the newcomer waits
+  // its turn in the listener's queue; only when every session is
+  // authenticated does it go to the stop gate.
+  Session* oldest = nullptr;
+  bool keyless = false;
+  for (uint8_t i = 1; i < SESSIONS; ++i) {
+    Session& s = sessions_[i];
+    if (s.stream_ == nullptr || !s.active_ || s.authenticated_ || upload_owner_ == s.id_) continue;
+    keyless = true;
+    if (now_ - s.since_ms_ < LINK_PREEMPT_MIN_AGE_MS) continue;
+    if (oldest == nullptr || (int32_t)(s.since_ms_ - oldest->since_ms_) < 0) oldest = &s;
+  }
+  if (oldest != nullptr) {
+    preempt(*oldest);
+    full_seen_ = false;
+    slot = find_free_slot();
+    if (slot >= 0) return slot;
+  }
+  if (keyless) return WAIT_SLOT;
   if (gate_.stream_ != nullptr && !gate_.active_ && !gate_.stream_->connected()) {
     // The kernel (or the shield) may still be delivering a peer's close:
     // wait a moment before sending the newcomer to the gate.
@@ -155,6 +178,23 @@ int LinkHub::free_tcp_slot() {
     return GATE_SLOT;
   }
   return -1;
+}
+
+bool LinkHub::takes_input(uint8_t slot) const {
+  if (slot > GATE_SLOT) return false;
+  const Session& s = slot == GATE_SLOT ? gate_ : sessions_[1 + slot];
+  if (!s.active_) return true;  // a new peer: its first bytes begin the session
+  if (s.closing_) return false;
+  if (s.mode_ == Session::Mode::UPLOAD) return true;
+  if (s.in_pos_ < s.in_len_) return false;  // bytes already read wait their turn
+  if (s.pending_ == LineAssembler::NONE) return true;
+  return !s.reply_open_ && !s.stop_reply_due_ && s.out_.free_space() >= LINK_REPLY_ROOM;
+}
+
+bool LinkHub::has_output(uint8_t slot) const {
+  if (slot > GATE_SLOT) return false;
+  const Session& s = slot == GATE_SLOT ? gate_ : sessions_[1 + slot];
+  return s.active_ && s.out_.used() > 0;
 }
 
 uint8_t LinkHub::watchers() const {
@@ -178,8 +218,45 @@ void LinkHub::telemetry(const char* csv) {
 void LinkHub::service(uint32_t now_ms) {
   now_ = now_ms;
   guard_.age(now_);  // often, so no back-off interval ever grows old enough to wrap
+  service_datagrams();
   for (uint8_t i = 0; i < SESSIONS; ++i) service_session(sessions_[i]);
   service_gate();
+}
+
+// UDP `stop`: one line a datagram, answered to its sender; nothing else is
+// taken there (everything else needs a session).
+void LinkHub::service_datagrams() {
+  if (datagram_ == nullptr) return;
+  for (uint8_t k = 0; k < LINK_DATAGRAM_BURST; ++k) {
+    uint8_t buf[LINK_MAX_LINE + 2];
+    size_t n = datagram_->receive(buf, sizeof buf);
+    if (n == 0) return;
+    while (n > 0 && (buf[n - 1] == '\n' || buf[n - 1] == '\r')) --n;
+    Text<LINK_MAX_OUT_LINE> t;
+    Command c;
+    char err[LINK_MAX_OUT_LINE];
+    bool text = n <= LINK_MAX_LINE;
+    for (size_t i = 0; i < n && text; ++i) text = buf[i] >= 0x20 && buf[i] < 0x7F;
+    if (text) {
+      char line[LINK_MAX_LINE + 1];
+      memcpy(line, buf, n);
+      line[n] = '\0';
+      if (parse_command(line, c, err, sizeof err) && c.verb == Verb::STOP) {
+        Text<sizeof gate_.stop_note_> note;
+        handler_.on_stop(gate_, note);  // the gate stands for a sender that has no session
+        t.add("ok stopped");
+        if (note.length() > 0) t.add(": ").add(note.c_str());
+        if (c.extra_words) t.add(" (words after stop ignored)");
+      } else {
+        t.add("error udp: only 'stop' is taken over UDP; everything else needs a TCP session");
+      }
+    } else {
+      t.add("error udp: a datagram is one line of printable text (at most ").add_u32(LINK_MAX_LINE);
+      t.add(" characters)");
+    }
+    t.add("\n");
+    datagram_->reply(reinterpret_cast<const uint8_t*>(t.c_str()), t.length());
+  }
 }
 
 void LinkHub::service_session(Session& s) {
@@ -249,14 +326,35 @@ void LinkHub::check_quiet(Session& s) {
     begin_close(s);
     return;
   }
-  uint32_t limit = s.authenticated_ ? LINK_IDLE_AUTH_MS : LINK_IDLE_UNAUTH_MS;
-  if (now_ - s.heard_ms_ < limit) return;  // an interval: wrap-safe
   Text<LINK_MAX_OUT_LINE> t;
-  t.add("closing ").add(s.label_).add(": no command for ").add_ms(limit);
-  t.add(" (send a line at least that often; a blank line is the keep-alive)");
+  if (!s.authenticated_) {
+    // A hard lifetime, whatever the peer sends: keep-alives, garbage and
+    // commands alike cannot let a keyless client hold a slot.
+    if (now_ - s.since_ms_ < LINK_UNAUTH_LIFETIME_MS) return;  // an interval: wrap-safe
+    t.add("closing ").add(s.label_).add(": not authenticated within ").add_ms(LINK_UNAUTH_LIFETIME_MS);
+    t.add(" of connecting (auth keeps a session; stop always works)");
+  } else {
+    if (now_ - s.heard_ms_ < LINK_IDLE_AUTH_MS) return;  // an interval: wrap-safe
+    t.add("closing ").add(s.label_).add(": no command for ").add_ms(LINK_IDLE_AUTH_MS);
+    t.add(" (send a line at least that often; a blank line is the keep-alive)");
+  }
   s.event(t.c_str());
   release_control(s, "quiet");
   begin_close(s);
+}
+
+// Close a keyless session now for a newcomer: its last line goes out if the
+// stream takes it at once (no linger: the slot is needed now).
+void LinkHub::preempt(Session& s) {
+  Text<LINK_MAX_OUT_LINE> t;
+  t.add("closing ").add(s.label_).add(": every session is in use and a newer connection is waiting");
+  t.add(" (auth keeps a session; stop always works)");
+  s.out_.clear();
+  s.out_.put_line("* ", t.c_str(), 0);
+  s.out_.drain(*s.stream_);
+  s.stream_->close();
+  s.closed_ = true;
+  end_session(s);
 }
 
 void LinkHub::begin_close(Session& s) {
@@ -679,6 +777,7 @@ void LinkHub::upload_step(Session& s) {
   if (got) {
     upload_last_byte_ms_ = now_;
     s.reply_progress_ms_ = now_;
+    s.heard_ms_ = now_;  // an upload in progress is activity: no quiet close after a slow one
   }
   if (upload_received_ == upload_size_) {
     upload_finish(s);

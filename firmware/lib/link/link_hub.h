@@ -36,7 +36,7 @@ class CommandHandler {
   ~CommandHandler() {}
 };
 
-class LinkHub {
+class LinkHub : public SlotChooser {
  public:
   static const uint8_t CONSOLE = 0;
   static const uint8_t NO_SESSION = 0xFF;
@@ -54,6 +54,8 @@ class LinkHub {
   // most LINK_GATE_MS: `stop` is done and answered, anything else gets the
   // busy line; then the hub closes it.
   void attach_gate(LinkStream* s);
+  // UDP `stop` (LinkHub::service_datagrams): the stop no client can starve.
+  void attach_datagram(DatagramPort* p);
   static const uint8_t GATE_SLOT = LINK_MAX_TCP_SESSIONS;
   // free_tcp_slot(): leave a waiting connection where it is for now.
   static const int WAIT_SLOT = -2;
@@ -73,9 +75,19 @@ class LinkHub {
   // refused; and for LINK_GATE_DEFER_MS after the sessions are first found
   // full it says WAIT_SLOT (accept nothing yet): a close that is still on
   // its way frees a session slot meanwhile.
-  int free_tcp_slot();
+  // Ask only when a connection is waiting: a keyless session that has had
+  // LINK_PREEMPT_MIN_AGE_MS is closed to make room for it.
+  int free_tcp_slot() override;
+  const char* refuse_line() override { return busy_line(); }
   // The line the board sends (then closes) when not even the gate is free.
   static const char* busy_line() { return "error busy: all TCP sessions are in use\n"; }
+
+  // For a board that sleeps until its streams are ready: TCP slot i (the gate
+  // is slot GATE_SLOT) will take input now / has output waiting for its peer.
+  // A session whose next line waits for output room takes none: polling its
+  // input would wake the loop at once, forever, while the peer reads nothing.
+  bool takes_input(uint8_t slot) const;
+  bool has_output(uint8_t slot) const;
 
   // "* text" to every connected session (dropped and counted where full).
   void event(const char* text);
@@ -98,6 +110,8 @@ class LinkHub {
  private:
   void service_session(Session& s);
   void service_gate();
+  void service_datagrams();
+  void preempt(Session& s);
   void gate_answer(LineAssembler::Result r);
   void check_quiet(Session& s);
   void begin_close(Session& s);
@@ -139,6 +153,7 @@ class LinkHub {
   Entropy& entropy_;
   Session sessions_[SESSIONS];
   HelpPager help_[SESSIONS];
+  DatagramPort* datagram_;
   Session gate_;  // the stop gate, outside sessions_: it never runs another command
   uint8_t out_store_[SESSIONS][LINK_OUT_CAPACITY];  // each session's output
   uint8_t gate_out_[LINK_GATE_OUT_CAPACITY];        // the gate's: its one reply line

@@ -36,6 +36,7 @@ void Session::begin(uint32_t now) {
   eof_fed_ = false;
   closing_since_ = now;
   heard_ms_ = now;
+  since_ms_ = now;
   peer_ = stream_ != nullptr ? stream_->peer() : 0;
   in_pos_ = 0;
   in_len_ = 0;

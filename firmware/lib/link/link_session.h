@@ -110,7 +110,8 @@ class Session {
   bool closed_;             // closed by the hub; the board has not let go of the stream yet
   bool eof_fed_;            // the peer's input ended and its unfinished last line was ended
   uint32_t closing_since_;
-  uint32_t heard_ms_;       // last complete line, or reply progress (the quiet clock)
+  uint32_t heard_ms_;       // last complete line, upload byte or reply progress (the quiet clock)
+  uint32_t since_ms_;       // when the peer connected (an unauthenticated session's lifetime)
   uint32_t peer_;           // the peer's address, for the authentication back-off
 
   // input: bytes read but not yet used, and the line being assembled

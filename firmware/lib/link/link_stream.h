@@ -32,6 +32,34 @@ class LinkStream {
   ~LinkStream() {}
 };
 
+// A connectionless port for `stop` (UDP on the link port: the WiFi shield's
+// WiFiUDP, a datagram socket on Linux). No peer holds anything here, so no
+// client can keep another's stop out. Neither call may block.
+class DatagramPort {
+ public:
+  // The next waiting datagram into buf (cut to cap); its length, 0 if none.
+  // Its sender becomes the one reply() answers.
+  virtual size_t receive(uint8_t* buf, size_t cap) = 0;
+  // One datagram to the sender of the last one received (best effort).
+  virtual void reply(const uint8_t* buf, size_t n) = 0;
+
+ protected:
+  ~DatagramPort() {}
+};
+
+// What the board asks when a connection is waiting to be accepted (the hub
+// answers; asking may make room, so ask only when someone waits).
+class SlotChooser {
+ public:
+  // The TCP slot for the waiting connection, the stop gate's slot, -2 to
+  // leave it waiting for now, or -1 to refuse it with busy_line().
+  virtual int free_tcp_slot() = 0;
+  virtual const char* refuse_line() = 0;
+
+ protected:
+  ~SlotChooser() {}
+};
+
 // Board entropy (the SAM3X TRNG, /dev/urandom on Linux): fills buf with
 // unpredictable bytes, never blocks.
 class Entropy {

@@ -39,9 +39,8 @@ class DueBoard : public Board {
   void network_start(const char* ssid, const char* password, uint16_t port) override {
     net_.start(ssid, password, port);
   }
-  void network_service(int free_slot, const char* busy_line) override {
-    net_.service(free_slot, busy_line);
-  }
+  void network_service(hostlink::SlotChooser& slots) override { net_.service(slots); }
+  hostlink::DatagramPort* datagram() override { return net_.datagram(); }
   const char* network_state() override { return net_.state(); }
   uint32_t millis() override { return due_now_ms(); }
   uint32_t micros() override { return due_now_us(); }

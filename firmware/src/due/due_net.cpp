@@ -167,7 +167,7 @@ void DueNet::start(const char* ssid, const char* password, uint16_t port) {
   update_state(due_now_ms());
 }
 
-void DueNet::service(int free_slot, const char* busy_line) {
+void DueNet::service(hostlink::SlotChooser& slots) {
   uint32_t now = due_now_ms();
   switch (policy_.next(now)) {
     case DueNetPolicy::ACT_PROBE: policy_.on_probe(shield_ready(), now); break;
@@ -180,7 +180,7 @@ void DueNet::service(int free_slot, const char* busy_line) {
       break;
     default: break;
   }
-  if (policy_.up()) tcp_service(now, free_slot, busy_line);
+  if (policy_.up()) tcp_service(now, slots);
   update_state(now);
 }
 
@@ -221,14 +221,48 @@ void DueNet::listen(uint32_t now) {
     WiFiClass::_state[s] = s;
   }
   ServerDrv::startServer(port_, static_cast<uint8_t>(server_sock_));
+  udp_.open(port_);
   IPAddress ip = WiFi.localIP();
   for (int i = 0; i < 4; ++i) ip_[i] = ip[i];
   server_down_polls_ = 0;
   policy_.on_listening(true, now);
 }
 
+// --- UDP stop
+
+void DueDatagram::open(uint16_t port) {
+  if (open_ || !shield_ready()) return;
+  open_ = udp_.begin(port) == 1;  // no socket left: tried again at the next listen
+}
+
+size_t DueDatagram::receive(uint8_t* buf, size_t cap) {
+  if (!open_ || !buf || cap == 0 || !shield_ready()) return 0;
+  int avail = udp_.parsePacket();
+  if (avail <= 0) return 0;
+  // one byte per SPI command, bounded (as DueTcpSlot::read); the rest of an
+  // over-long datagram is dropped so the next one starts clean
+  size_t got = 0;
+  for (int k = 0; k < avail && shield_ready(); ++k) {
+    int b = udp_.read();
+    if (b < 0) break;
+    if (got < cap) buf[got++] = static_cast<uint8_t>(b);
+  }
+  from_ = udp_.remoteIP();
+  from_port_ = udp_.remotePort();
+  return got;
+}
+
+void DueDatagram::reply(const uint8_t* buf, size_t n) {
+  if (!open_ || !buf || n == 0 || from_port_ == 0 || !shield_ready()) return;
+  due_watchdog_kick();
+  if (!udp_.beginPacket(from_, from_port_)) return;
+  udp_.write(buf, n);
+  udp_.endPacket();
+}
+
 // The network went away: forget every client (their sessions end).
 void DueNet::drop_all() {
+  udp_.drop();
   for (uint8_t i = 0; i < DUE_TCP_SLOTS; ++i) {
     if (!slots_[i].attached()) continue;
     if (shield_ready()) ServerDrv::stopClient(slots_[i].sock());
@@ -245,7 +279,7 @@ void DueNet::refuse(uint8_t sock, const char* busy_line) {
 }
 
 // Connection states and the listening socket, every DUE_TCP_POLL_MS.
-void DueNet::tcp_service(uint32_t now, int free_slot, const char* busy_line) {
+void DueNet::tcp_service(uint32_t now, hostlink::SlotChooser& slots) {
   if (!reached(now, next_tcp_poll_)) return;
   next_tcp_poll_ = now + DUE_TCP_POLL_MS;
   if (!shield_ready() || server_sock_ < 0) return;
@@ -273,6 +307,9 @@ void DueNet::tcp_service(uint32_t now, int free_slot, const char* busy_line) {
   uint8_t st = ServerDrv::getClientState(sock);
   if (st == ESTABLISHED) {
     server_down_polls_ = 0;
+    // asked only now that someone waits: the hub may close a keyless session for it
+    int free_slot = slots.free_tcp_slot();
+    const char* busy_line = slots.refuse_line();
     // A session slot freed by this very poll is not free in the hub yet
     // (free_slot was asked before): leave the peer waiting one poll rather
     // than send it to the gate or refuse it.

@@ -17,6 +17,8 @@
 #include "link_config.h"
 #include "link_stream.h"
 
+#include <WiFiUdp.h>
+
 // One TCP connection, identified by its socket number on the shield.
 class DueTcpSlot : public hostlink::LinkStream {
  public:
@@ -50,6 +52,25 @@ class DueTcpSlot : public hostlink::LinkStream {
   uint32_t peer_;   // the peer's IPv4 address, 0 if the shield did not say
 };
 
+// UDP `stop` on the link port, through the shield's UDP socket. The shield
+// keeps no datagram boundaries (WiFiUDP::parsePacket() is available()), so
+// what is waiting is taken as one datagram of lines, cut to the caller's
+// buffer; the reply goes to the sender the shield last reported.
+class DueDatagram : public hostlink::DatagramPort {
+ public:
+  DueDatagram() : open_(false), from_port_(0) {}
+  void open(uint16_t port);  // once the server is listening; no-op if open
+  void drop() { open_ = false; }
+  size_t receive(uint8_t* buf, size_t cap) override;
+  void reply(const uint8_t* buf, size_t n) override;
+
+ private:
+  WiFiUDP udp_;
+  bool open_;
+  IPAddress from_;
+  uint16_t from_port_;
+};
+
 // The link's sessions and its stop gate (the last slot).
 #define DUE_TCP_SLOTS (LINK_MAX_TCP_SESSIONS + 1)
 
@@ -59,7 +80,8 @@ class DueNet {
   // Remember the settings; an empty SSID leaves WiFi off for good.
   void start(const char* ssid, const char* password, uint16_t port);
   // One bounded step: probe, join, check, listen, accept or refuse a client.
-  void service(int free_slot, const char* busy_line);
+  void service(hostlink::SlotChooser& slots);
+  hostlink::DatagramPort* datagram() { return &udp_; }
   const char* state() const { return state_; }
   hostlink::LinkStream* slot(uint8_t i);
 
@@ -68,12 +90,13 @@ class DueNet {
   void check(uint32_t now);
   void listen(uint32_t now);
   void drop_all();
-  void tcp_service(uint32_t now, int free_slot, const char* busy_line);
+  void tcp_service(uint32_t now, hostlink::SlotChooser& slots);
   void refuse(uint8_t sock, const char* busy_line);
   void update_state(uint32_t now);
 
   DueNetPolicy policy_;
   DueTcpSlot slots_[DUE_TCP_SLOTS];
+  DueDatagram udp_;
   char ssid_[33];
   char pass_[64];
   uint16_t port_;

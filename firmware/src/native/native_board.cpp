@@ -22,11 +22,11 @@ void NativeBoard::network_start(const char* ssid, const char* password, uint16_t
   }
 }
 
-void NativeBoard::network_service(int free_slot, const char* busy_line) {
-  if (!tcp_enabled_) return;
+void NativeBoard::network_service(hostlink::SlotChooser& slots) {
+  if (!tcp_enabled_ || !tcp_.waiting()) return;
   // One accept per call: the hub names the next free slot on the next loop,
   // so a second waiting client is not refused while a slot is free.
-  tcp_.accept_into(free_slot, busy_line);
+  tcp_.accept_into(slots.free_tcp_slot(), slots.refuse_line());
 }
 
 uint32_t NativeBoard::millis() {

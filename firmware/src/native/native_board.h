@@ -54,7 +54,9 @@ class NativeBoard : public Board {
   hostlink::LinkStream* console() override { return &console_; }
   hostlink::LinkStream* tcp_slot(uint8_t slot) override;
   void network_start(const char* ssid, const char* password, uint16_t port) override;
-  void network_service(int free_slot, const char* busy_line) override;
+  void network_service(hostlink::SlotChooser& slots) override;
+  hostlink::DatagramPort* datagram() override { return udp_.fd() >= 0 ? &udp_ : nullptr; }
+  NativeDatagram& udp() { return udp_; }
   const char* network_state() override { return state_; }
   uint32_t millis() override;
   uint32_t micros() override;
@@ -78,6 +80,7 @@ class NativeBoard : public Board {
   NativeBusSwitch bus_switch_;
   NativeFs fs_;
   NativeEntropy entropy_;
+  NativeDatagram udp_;
   NativeConsole console_;
   NativeTcpServer tcp_;
   uint32_t period_us_;

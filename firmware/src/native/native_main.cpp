@@ -203,6 +203,10 @@ int main(int argc, char** argv) {
       fprintf(stderr, "perseus-native: %s\n", err);
       return 2;
     }
+    if (!g_board.udp().open(args.tcp_host, g_board.tcp().port(), err, sizeof err)) {
+      fprintf(stderr, "perseus-native: %s\n", err);
+      return 2;
+    }
     g_board.enable_tcp();
   }
   if (args.baud) g_app.override_bus_baud(args.baud);
@@ -240,7 +244,10 @@ int main(int argc, char** argv) {
     // loop() never sleeps; otherwise sleep until the next cycle or input
     if (next > now && !g_app.checking()) {
       uint64_t wait = next - now;
-      struct pollfd fds[2 + NATIVE_TCP_CLIENTS];
+      // Wait only for what the link can serve now: input a session will
+      // take, room for output it has waiting (a peer that reads nothing
+      // while its input waits would otherwise wake the loop at once, forever).
+      struct pollfd fds[3 + NATIVE_TCP_CLIENTS];
       int n = 0;
       fds[n].fd = g_board.console_fd();
       fds[n++].events = POLLIN;
@@ -248,10 +255,18 @@ int main(int argc, char** argv) {
         fds[n].fd = g_board.tcp().poll_fd();
         fds[n++].events = POLLIN;
       }
+      if (g_board.udp().fd() >= 0) {
+        fds[n].fd = g_board.udp().fd();
+        fds[n++].events = POLLIN;
+      }
       for (int i = 0; i < NATIVE_TCP_CLIENTS; ++i) {
-        if (g_board.tcp().client(i)->poll_fd() >= 0) {
-          fds[n].fd = g_board.tcp().client(i)->poll_fd();
-          fds[n++].events = POLLIN;
+        short ev = 0;
+        if (g_app.link().takes_input(static_cast<uint8_t>(i))) ev |= POLLIN;
+        if (g_app.link().has_output(static_cast<uint8_t>(i))) ev |= POLLOUT;
+        int fd = (ev & POLLIN) ? g_board.tcp().client(i)->poll_fd() : g_board.tcp().client(i)->fd();
+        if (ev != 0 && fd >= 0) {
+          fds[n].fd = fd;
+          fds[n++].events = ev;
         }
       }
       struct timespec ts;

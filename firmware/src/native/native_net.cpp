@@ -9,6 +9,7 @@
 #include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -125,7 +126,10 @@ bool NativeTcpServer::listen(const char* host, uint16_t port, char* err, uint32_
   int fd = socket(res->ai_family, res->ai_socktype | SOCK_CLOEXEC, 0);
   int one = 1;
   setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  if (fd < 0 || bind(fd, res->ai_addr, res->ai_addrlen) != 0 || ::listen(fd, 4) != 0) {
+  // The queue holds every connection the hub leaves waiting its turn
+  // (LINK_PREEMPT_MIN_AGE_MS): a short one drops SYNs, and a dropped
+  // newcomer retries only after a second or more.
+  if (fd < 0 || bind(fd, res->ai_addr, res->ai_addrlen) != 0 || ::listen(fd, NATIVE_LISTEN_QUEUE) != 0) {
     snprintf(err, cap, "--tcp: cannot listen on %s:%u: %s", host, port, strerror(errno));
     if (fd >= 0) ::close(fd);
     freeaddrinfo(res);
@@ -198,6 +202,58 @@ bool NativeTcpServer::accept_into(int slot, const char* busy_line) {
   (void)ignored;
   ::close(fd);
   return true;
+}
+
+bool NativeTcpServer::waiting() const {
+  if (poll_fd() < 0) return false;
+  struct pollfd p;
+  p.fd = listen_fd_;
+  p.events = POLLIN;
+  p.revents = 0;
+  return ::poll(&p, 1, 0) > 0 && (p.revents & POLLIN);
+}
+
+bool NativeDatagram::open(const char* host, uint16_t port, char* err, uint32_t cap) {
+  struct sockaddr_in addr;
+  memset(&addr, 0, sizeof addr);
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(port);
+  struct addrinfo hints;
+  memset(&hints, 0, sizeof hints);
+  hints.ai_family = AF_INET;
+  hints.ai_socktype = SOCK_DGRAM;
+  hints.ai_flags = AI_PASSIVE;
+  struct addrinfo* res = nullptr;
+  if (getaddrinfo(host, nullptr, &hints, &res) != 0 || res == nullptr) {
+    snprintf(err, cap, "--tcp: cannot resolve '%s' for UDP", host);
+    return false;
+  }
+  addr.sin_addr = reinterpret_cast<struct sockaddr_in*>(res->ai_addr)->sin_addr;
+  freeaddrinfo(res);
+  int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+  if (fd < 0 || bind(fd, reinterpret_cast<struct sockaddr*>(&addr), sizeof addr) != 0) {
+    snprintf(err, cap, "--tcp: cannot bind UDP %s:%u for stop: %s", host, port, strerror(errno));
+    if (fd >= 0) ::close(fd);
+    return false;
+  }
+  fd_ = fd;
+  return true;
+}
+
+size_t NativeDatagram::receive(uint8_t* buf, size_t cap) {
+  if (fd_ < 0 || cap == 0) return 0;
+  socklen_t len = sizeof from_;
+  ssize_t got = ::recvfrom(fd_, buf, cap, MSG_DONTWAIT, reinterpret_cast<struct sockaddr*>(from_), &len);
+  if (got <= 0) return 0;  // an empty datagram is nothing to answer
+  from_len_ = len;
+  return static_cast<size_t>(got);
+}
+
+void NativeDatagram::reply(const uint8_t* buf, size_t n) {
+  if (fd_ < 0 || from_len_ == 0) return;
+  ssize_t ignored = ::sendto(fd_, buf, n, MSG_DONTWAIT | MSG_NOSIGNAL, reinterpret_cast<struct sockaddr*>(from_),
+                             from_len_);
+  (void)ignored;
 }
 
 // Opened once; a failed open is tried again on the next challenge.

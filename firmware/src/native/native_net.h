@@ -35,6 +35,9 @@ class NativeConsole : public hostlink::LinkStream {
 // the listener is not polled for this long, so the pending connection
 // cannot make the loop spin.
 #define NATIVE_ACCEPT_PAUSE_MS 200
+// The listener's queue: more than the strangers a test or a lab network
+// throws at it (issue: 16 reconnecting clients and the operator).
+#define NATIVE_LISTEN_QUEUE 64
 
 // One accepted TCP connection.
 class NativeTcpClient : public hostlink::LinkStream {
@@ -62,6 +65,21 @@ class NativeTcpClient : public hostlink::LinkStream {
   uint32_t peer_;  // IPv4 address, host order
 };
 
+// UDP `stop` on the --tcp port: a non-blocking datagram socket.
+class NativeDatagram : public hostlink::DatagramPort {
+ public:
+  NativeDatagram() : fd_(-1), from_len_(0) {}
+  bool open(const char* host, uint16_t port, char* err, uint32_t cap);
+  size_t receive(uint8_t* buf, size_t cap) override;
+  void reply(const uint8_t* buf, size_t n) override;
+  int fd() const { return fd_; }
+
+ private:
+  int fd_;
+  unsigned char from_[16];  // struct sockaddr_in of the last sender
+  unsigned int from_len_;
+};
+
 // Four slots: the hub's LINK_MAX_TCP_SESSIONS sessions and its stop gate.
 #define NATIVE_TCP_CLIENTS 4
 
@@ -75,6 +93,8 @@ class NativeTcpServer {
   // with busy_line when slot is -1, or leave it waiting when slot is -2;
   // false if nobody was taken.
   bool accept_into(int slot, const char* busy_line);
+  // A connection waits in the listener's queue (looked at, not taken).
+  bool waiting() const;
   uint16_t port() const { return port_; }
   int fd() const { return listen_fd_; }
   // The listener to poll, -1 while accepting is paused (see NATIVE_ACCEPT_PAUSE_MS).
