@@ -423,6 +423,7 @@ TEST(Auth, StrangerFailingKeepsNobodyElseOut) {
   EXPECT_EQ(r.cmd(stranger, "auth").substr(0, 25), "error auth: locked after ");
 }
 
+// The cap holds back the sources that failed, never one that has not.
 TEST(Auth, ManySourcesTogetherHitTheGlobalCap) {
   Rig r;
   uint8_t wrong[32] = {4};
@@ -432,11 +433,85 @@ TEST(Auth, ManySourcesTogetherHitTheGlobalCap) {
     EXPECT_EQ(r.auth(t, wrong).substr(0, 27), "error auth: wrong response ");
     r.disconnect(0);
   }
-  r.tcp[0].source = 0x0A0001FF;
+  // a source that failed, its own 1 s back-off long over: the cap holds it
+  r.now += 5000;
+  r.tcp[0].source = 0x0A000100 + LINK_AUTH_GLOBAL_FAILS - 1;
   FakeStream& t = r.connect(0);
   EXPECT_EQ(r.cmd(t, "auth").substr(0, 51), "error auth: too many failed attempts from all clien");
+  r.disconnect(0);
+  // the operator, who never failed, is heard at once
+  r.tcp[0].source = 0x0A0001FF;
+  FakeStream& op = r.connect(0);
+  EXPECT_EQ(r.auth(op), "ok authenticated");
+  r.disconnect(0);
   r.now += LINK_AUTH_GLOBAL_WINDOW_MS;
-  EXPECT_EQ(r.auth(t), "ok authenticated");
+  r.tcp[0].source = 0x0A000100 + LINK_AUTH_GLOBAL_FAILS - 1;
+  FakeStream& again = r.connect(0);
+  EXPECT_EQ(r.auth(again), "ok authenticated");
+}
+
+// Issue 21 §2: wrong answers from 12 addresses in turn (more than the table
+// holds, so each is forgotten before it comes back) kept the global cap on,
+// and the operator got in 1 time in 50 over 150 s. Now every try of the
+// operator's succeeds at once, whatever the strangers do.
+TEST(Auth, StrangersInTurnNeverKeepTheOperatorOut) {
+  Rig r;
+  uint8_t wrong[32] = {9};
+  int tries = 0, in = 0;
+  for (uint32_t ms = 0; ms < 150000; ms += 500) {
+    r.tcp[1].source = 0x0A000200 + (ms / 500) % 12;  // 12 strangers, one every 0.5 s
+    FakeStream& st = r.connect(1);
+    r.auth(st, wrong);
+    r.disconnect(1);
+    if (ms % 3000 == 0) {
+      r.tcp[0].source = 0x0A0002FE;  // the operator, every 3 s
+      FakeStream& op = r.connect(0);
+      ++tries;
+      if (r.auth(op) == "ok authenticated") ++in;
+      r.disconnect(0);
+    }
+    r.service(1, 500);
+  }
+  EXPECT_EQ(in, tries);
+  EXPECT_GT(r.hub.auth_failures(), 0u);
+}
+
+// The table forgets the source whose last failure is oldest (pinned: the
+// newest would let the strangers keep one entry of their own for ever).
+TEST(Auth, TableForgetsTheOldestFailureFirst) {
+  AuthGuard g;
+  uint32_t now = 1000;
+  for (uint32_t n = 0; n < LINK_AUTH_SOURCES; ++n) {
+    AuthGuard::Source s = {0x0B000000u + n, 1};
+    g.failed(s, now);
+    now += 10;
+  }
+  // source 0 fails again: now the newest; source 1 is the oldest
+  AuthGuard::Source s0 = {0x0B000000u, 1};
+  g.failed(s0, now);
+  now += 10;
+  AuthGuard::Source extra = {0x0B0000FFu, 1};
+  g.failed(extra, now);
+  EXPECT_EQ(g.failures(s0), 2u);
+  EXPECT_EQ(g.failures(extra), 1u);
+  AuthGuard::Source s1 = {0x0B000001u, 1};
+  EXPECT_EQ(g.failures(s1), 0u) << "the oldest failure is the one forgotten";
+  for (uint32_t n = 2; n < LINK_AUTH_SOURCES; ++n) {
+    AuthGuard::Source s = {0x0B000000u + n, 1};
+    EXPECT_EQ(g.failures(s), 1u) << n;
+  }
+}
+
+// 100 ms after a failure, before the clock wraps, with the wait's end past
+// the wrap: still refused (a wait kept as an absolute end time would say go).
+TEST(Auth, BackOffHoldsJustBeforeTheWrapToo) {
+  AuthGuard g;
+  AuthGuard::Source s = {0x0C000001u, 1};
+  uint32_t t = 0xFFFFFFFFu - 500;
+  EXPECT_EQ(g.failed(s, t), (uint32_t)LINK_BACKOFF_BASE_MS);
+  EXPECT_EQ(g.wait_left(s, t + 100), (uint32_t)LINK_BACKOFF_BASE_MS - 100);
+  EXPECT_EQ(g.wait_left(s, t + 900), (uint32_t)LINK_BACKOFF_BASE_MS - 900);  // past the wrap
+  EXPECT_EQ(g.wait_left(s, t + LINK_BACKOFF_BASE_MS), 0u);
 }
 
 TEST(Auth, BackOffIsWrapSafeAtTheClockEnd) {
@@ -601,4 +676,18 @@ TEST(Sessions, QuietUploadAndGateTimersAreWrapSafe) {
   }
   ASSERT_EQ(l.size(), 1u);
   EXPECT_EQ(l[0].substr(0, 24), "error upload: too slow: ");
+}
+
+// The newcomer waits the whole LINK_GATE_DEFER_MS for a close in flight
+// before the gate (a shorter wait sends quick reconnects to the gate).
+TEST(Sessions, GateDeferLastsItsWholeTime) {
+  Rig r;
+  fill_sessions(r);
+  ASSERT_EQ(r.hub.free_tcp_slot(), LinkHub::WAIT_SLOT);
+  for (uint32_t ms = 1; ms < LINK_GATE_DEFER_MS; ++ms) {
+    r.service(1, 1);
+    ASSERT_EQ(r.hub.free_tcp_slot(), LinkHub::WAIT_SLOT) << ms << " ms";
+  }
+  r.service(2, 1);
+  EXPECT_EQ(r.hub.free_tcp_slot(), LinkHub::GATE_SLOT);
 }

@@ -94,10 +94,11 @@
 #ifndef LINK_AUTH_SOURCES
 #define LINK_AUTH_SOURCES 8
 #endif
-// Global cap: this many failures from all sources within the window lock
-// every answer until the window ends. One source alone cannot reach it (its
-// own back-off, 1+2+4+8+16+32 s, allows 6 failures a minute), so only many
-// sources guessing together are slowed to this rate.
+// Global cap: this many failures from all sources within the window hold back
+// every source that has failed itself until the window ends. One source alone
+// cannot reach it (its own back-off, 1+2+4+8+16+32 s, allows 6 failures a
+// minute). A source with no failure remembered is always checked: a cap that
+// refused everyone would be a lock-out any stranger controls.
 #ifndef LINK_AUTH_GLOBAL_FAILS
 #define LINK_AUTH_GLOBAL_FAILS 10
 #endif

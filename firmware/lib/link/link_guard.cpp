@@ -28,10 +28,9 @@ bool AuthGuard::global_lock(uint32_t now) const {
 uint32_t AuthGuard::wait_left(Source src, uint32_t now) const {
   uint32_t left = 0;
   int i = find(src);
-  if (i >= 0) {
-    uint32_t since = now - entries_[i].last_ms;  // an interval: wrap-safe
-    if (since < entries_[i].wait_ms) left = entries_[i].wait_ms - since;
-  }
+  if (i < 0) return 0;  // a source with no failure remembered is always heard: no stranger can lock it out
+  uint32_t since = now - entries_[i].last_ms;  // an interval: wrap-safe
+  if (since < entries_[i].wait_ms) left = entries_[i].wait_ms - since;
   if (global_lock(now)) {
     uint32_t g = LINK_AUTH_GLOBAL_WINDOW_MS - (now - window_start_ms_);
     if (g > left) left = g;

@@ -1,7 +1,9 @@
 // The authentication back-off: per source (the peer's address, or the
-// session when the board cannot tell), with a global cap on failures, so one
-// stranger failing now and then never locks the operator out, and many
-// strangers together still guess slowly. All times are elapsed intervals on
+// session when the board cannot tell), with a global cap on failures that
+// holds back only sources that have failed themselves. A source with no
+// failure remembered is always heard, so no pattern of failures elsewhere
+// (many addresses in turn, more than the table holds) keeps a right answer
+// out. The table forgets the source whose last failure is oldest first. All times are elapsed intervals on
 // the 32-bit millisecond clock, and age() forgets old entries long before
 // an interval could wrap (it runs on every hub service).
 #ifndef LINK_GUARD_H
@@ -23,7 +25,8 @@ class AuthGuard {
     uint8_t session;
   };
 
-  // Milliseconds this source must still wait before an answer is checked (0: go ahead).
+  // Milliseconds this source must still wait before an answer is checked (0:
+  // go ahead). Its own back-off, and the global cap if it has failed too.
   uint32_t wait_left(Source src, uint32_t now) const;
   // True when the wait comes from the global cap rather than this source's own failures.
   bool global_lock(uint32_t now) const;
