@@ -215,6 +215,38 @@ TEST_F(AppTest, StopDuringARunWritesHoldGoalsAtTheNextCycle) {
   EXPECT_TRUE(rig.command("run WAVE").ok());
 }
 
+// Issue 21 §4: a stop on an idle arm and a run right after it, both read by
+// loop() before the next control cycle: the stop applies to what was running
+// or queued when it came, never to the later run (4 of 4 were refused with
+// "stopped before it started").
+TEST_F(AppTest, IdleStopDoesNotCancelTheRunAfterIt) {
+  boot_with_wave();
+  size_t from = rig.con.lines().size();
+  rig.board.console_stream.input += "stop\nrun WAVE\n";
+  for (int i = 0; i < 200; ++i) rig.app->loop();  // no control cycle in between
+  std::string end = rig.wait_event("run finished", 1000);
+  std::vector<std::string> all = rig.lines_since(from, "");
+  EXPECT_TRUE(rig.lines_since(from, "* run refused").empty()) << ::testing::PrintToString(all);
+  EXPECT_FALSE(rig.lines_since(from, "ok stopped").empty()) << ::testing::PrintToString(all);
+  EXPECT_FALSE(rig.lines_since(from, "ok run WAVE").empty()) << ::testing::PrintToString(all);
+  EXPECT_FALSE(end.empty()) << ::testing::PrintToString(all);
+}
+
+// ... while a stop that comes after the run was queued still cancels it.
+TEST_F(AppTest, StopAfterARunWasQueuedCancelsIt) {
+  boot_with_wave();
+  size_t from = rig.con.lines().size();
+  rig.board.console_stream.input += "run WAVE\n";
+  for (int i = 0; i < 200; ++i) rig.app->loop();
+  ASSERT_FALSE(rig.lines_since(from, "ok run WAVE").empty());
+  rig.board.console_stream.input += "stop\n";
+  for (int i = 0; i < 20; ++i) rig.app->loop();
+  rig.run(200);
+  EXPECT_FALSE(rig.lines_since(from, "* run refused").empty() && rig.lines_since(from, "* run stopped").empty())
+      << ::testing::PrintToString(rig.lines_since(from, ""));
+  EXPECT_TRUE(rig.lines_since(from, "* run finished").empty());
+}
+
 TEST_F(AppTest, StopWhileIdleIsOk) {
   ASSERT_TRUE(rig.boot());
   Reply r = rig.command("stop");

@@ -255,7 +255,8 @@ App::App(Board& board)
       cycles_(0),
       max_cycle_us_(0),
       last_cycle_start_us_(0),
-      stop_request_(false),
+      stop_count_(0),
+      stops_seen_(0),
       started_(false),
       waypoints_untold_(0),
       waypoints_untold_told_(0),
@@ -456,10 +457,32 @@ void App::control_cycle() {
   ChainFeedback fb;
   bool bus_free = chain_.cycle_collect(t0, &fb);
 
+  // Stops first, then the requests in the order they came: a run posted
+  // after a stop is not cancelled by it (it carries the newer count).
+  const uint32_t stops = stop_count_.load(std::memory_order_acquire);
+  bool stop_now = stops != stops_seen_;
+  stops_seen_ = stops;
+  if (stop_now && pending_run_) {
+    pending_run_ = false;
+    ControlNotice n;
+    memset(&n, 0, sizeof n);
+    n.kind = NOTE_REFUSED;
+    n.reason = "stopped before it started";
+    notify(n);
+  }
   ControlRequest r;
-  while (requests_.pop(&r)) control_request(r);
+  while (requests_.pop(&r)) {
+    if (r.kind == REQ_RUN && (int32_t)(r.stops - stops) < 0) {  // posted before a stop now acted on
+      ControlNotice n;
+      memset(&n, 0, sizeof n);
+      n.kind = NOTE_REFUSED;
+      n.reason = "stopped before it started";
+      notify(n);
+      continue;
+    }
+    control_request(r);
+  }
 
-  bool stop_now = stop_request_.exchange(false, std::memory_order_acq_rel);
   // A hold due this cycle is computed before the send (control_cycle's
   // send-first order below): a stop, or a link fault the fresh feedback shows.
   // (the executor is handed the verdict: it would judge the same feedback again)
@@ -467,17 +490,7 @@ void App::control_cycle() {
   const bool judged = executor_.cycle_running() && fb.fresh;
   if (judged) link.cause = motion_link_fault(fb, executor_.settings().max_missed, &link.channel, &link.detail);
   bool stopping = executor_.cycle_running() && (stop_now || (judged && link.cause != CAUSE_NONE));
-  if (stop_now) {
-    executor_.stop(t0);
-    if (pending_run_) {
-      pending_run_ = false;
-      ControlNotice n;
-      memset(&n, 0, sizeof n);
-      n.kind = NOTE_REFUSED;
-      n.reason = "stopped before it started";
-      notify(n);
-    }
-  }
+  if (stop_now) executor_.stop(t0);
 
   ChainJobResult jr;
   if (chain_.take_result(&jr)) {
@@ -635,7 +648,11 @@ void App::control_publish(uint32_t now_us) {
 
 // --- the loop side --------------------------------------------------------
 
-bool App::post(const ControlRequest& r) { return requests_.push(r); }
+bool App::post(const ControlRequest& r) {
+  ControlRequest stamped = r;
+  stamped.stops = stop_count_.load(std::memory_order_acquire);
+  return requests_.push(stamped);
+}
 
 void App::loop() {
   uint32_t now = board_.millis();

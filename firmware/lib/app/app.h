@@ -37,7 +37,9 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   // One control cycle: bounded, non-blocking, touches only the bus and RAM.
   void control_cycle();
   // Safe from any context (an interrupt included): stop the arm at the next cycle.
-  void request_stop() { stop_request_.store(true, std::memory_order_release); }
+  // A stop applies to what was running or queued when it came, never to a
+  // later command: each stop is counted, each request carries the count.
+  void request_stop() { stop_count_.fetch_add(1, std::memory_order_acq_rel); }
   // Raw console bytes seen by the control interrupt (Due): honours `stop`
   // even while loop() is blocked.
   void scan_console_byte(uint8_t b) {
@@ -146,7 +148,8 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   uint16_t last_goal_[PERSEUS_CHANNELS];
   MotionOutput unsent_;        // goals the executor asked for that the bus has not taken yet
   hostlink::StopScanner stop_scanner_;
-  std::atomic<bool> stop_request_;
+  std::atomic<uint32_t> stop_count_;  // stops requested (any context)
+  uint32_t stops_seen_;               // control cycle: stops acted on
   std::atomic<bool> started_;
 
   // crossing

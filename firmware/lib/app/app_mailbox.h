@@ -24,6 +24,7 @@ struct ControlRequest {
   uint8_t job;     // ChainJobKind for REQ_JOB
   uint8_t id;      // job: one actuator, 0 = all
   uint32_t arg;    // job: baud
+  uint32_t stops;  // App's stop count when posted: a stop that came later cancels it, an earlier one never
 };
 
 enum ControlNoticeKind : uint8_t {
