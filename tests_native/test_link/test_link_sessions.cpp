@@ -224,7 +224,9 @@ TEST(Preempt, OperatorAuthenticatesWhileStrangersKeepArriving) {
     r.service(1, 20);
     int s = r.hub.free_tcp_slot();
     if (s >= 0 && s < LINK_MAX_TCP_SESSIONS) r.connect(s);
-    if (k == 10) ASSERT_EQ(r.auth(op), "ok authenticated");
+    if (k == 10) {
+      ASSERT_EQ(r.auth(op), "ok authenticated");
+    }
   }
   EXPECT_FALSE(op.closed_by_device);
   EXPECT_EQ(r.cmd(op, "torque on"), "ok torque");

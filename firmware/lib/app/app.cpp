@@ -262,6 +262,7 @@ App::App(Board& board)
       waypoints_untold_told_(0),
       telemetry_lost_seen_(0),
       run_active_(false),
+      run_owner_(LinkHub::NO_SESSION),
       run_check_(false),
       run_check_mode_(MODE_SMOOTH),
       run_check_session_(LinkHub::NO_SESSION),
@@ -892,6 +893,23 @@ void App::on_stop(Session& s, TextBuf& note) {
   note.add(run_active_ ? "the arm holds here" : "idle; the arm holds");
 }
 
+// The session that started the run lost control without giving it up: on
+// the air table nobody could then stop the arm from that laptop, so the safe
+// default holds it (on_controller_lost = hold | continue).
+void App::on_control_lost(Session& s, const char* why) {
+  if (!run_active_ || run_owner_ != s.id()) return;
+  hostlink::Text<LINK_MAX_OUT_LINE> t;
+  if (settings_.hold_on_controller_lost) {
+    request_stop();
+    t.add("run holding: ").add(s.label()).add(", which started it, lost control (").add(why);
+    t.add("); on_controller_lost=hold");
+  } else {
+    t.add("run continues: ").add(s.label()).add(", which started it, lost control (").add(why);
+    t.add("); on_controller_lost=continue");
+  }
+  hub_.event(t.c_str());
+}
+
 void App::on_session_end(Session& s) {
   if (job_session_ == s.id()) job_session_ = LinkHub::NO_SESSION;
   if (run_check_ && run_check_session_ == s.id()) {
@@ -1147,6 +1165,7 @@ void App::start_run(Session& s, uint8_t mode, const char* name) {
     return;
   }
   run_active_ = true;
+  run_owner_ = s.id();
   hostlink::Text<LINK_MAX_OUT_LINE> t;
   t.add("run ").add(run_name_).add(" mode=").add(mode_name(mode)).add(" waypoints=").add_u32(run_traj_.count)
       .add(" planned_ms=").add_u32(traj_duration_ms(run_traj_));

@@ -81,6 +81,7 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void on_command(hostlink::Session& s, const hostlink::Command& c) override;
   void on_stop(hostlink::Session& s, hostlink::TextBuf& note) override;
   void on_session_end(hostlink::Session& s) override;
+  void on_control_lost(hostlink::Session& s, const char* why) override;
   // hostlink::UploadSink (the trajectory store, behind validation)
   bool upload_begin(const char* name, uint32_t size, uint32_t crc, char* err, size_t cap) override;
   bool upload_write(const uint8_t* d, size_t n, char* err, size_t cap) override;
@@ -172,6 +173,7 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   char run_name_[PERSEUS_NAME_MAX + 1];
   char upload_name_[PERSEUS_NAME_MAX + 1];
   bool run_active_;
+  uint8_t run_owner_;  // the session whose run command started the run in progress
   bool run_check_;             // a `run` is loading + checking its file in slices (reply at the end)
   uint8_t run_check_mode_;
   uint8_t run_check_session_;

@@ -632,6 +632,7 @@ void LinkHub::release_control(Session& s, const char* why) {
   Text<64> t;
   t.add(s.label_).add(" released control (").add(why).add(")");
   event(t.c_str());
+  if (strcmp(why, "release") != 0) handler_.on_control_lost(s, why);
 }
 
 void LinkHub::do_auth(Session& s, const Command& c) {

@@ -31,6 +31,12 @@ class CommandHandler {
   virtual void on_stop(Session& s, TextBuf& note) = 0;
   // s's peer went away (its pager, if any, was cancelled before).
   virtual void on_session_end(Session& s) { (void)s; }
+  // s held control and lost it without giving it up: closed quiet, peer
+  // gone, failed authentication (why says which). Not called for `release`.
+  virtual void on_control_lost(Session& s, const char* why) {
+    (void)s;
+    (void)why;
+  }
 
  protected:
   ~CommandHandler() {}

@@ -35,6 +35,7 @@ enum Key {
   K_BODY_XMAX_MM,
   K_BODY_YMIN_MM,
   K_BODY_YMAX_MM,
+  K_ON_CONTROLLER_LOST,  // hold | continue
   K_COUNT
 };
 
@@ -78,6 +79,7 @@ const KeyDef kKeys[K_COUNT] = {
     {"body_xmax_mm", 0, 0},
     {"body_ymin_mm", 0, 0},
     {"body_ymax_mm", 0, 0},
+    {"on_controller_lost", 0, 0},
 };
 
 // The body-box keys: whole millimetres, either sign.
@@ -211,6 +213,7 @@ void settings_defaults(Settings* s) {
   s->body_xmax_mm = static_cast<int16_t>(to_mm(PERSEUS_BODY_XMAX_M));
   s->body_ymin_mm = static_cast<int16_t>(to_mm(PERSEUS_BODY_YMIN_M));
   s->body_ymax_mm = static_cast<int16_t>(to_mm(PERSEUS_BODY_YMAX_M));
+  s->hold_on_controller_lost = true;
   s->wifi_enabled = false;
   s->tcp_control = false;
 }
@@ -477,6 +480,7 @@ void SettingsParser::reset_key(int key) {
     case K_BODY_XMAX_MM: s_->body_xmax_mm = d.body_xmax_mm; break;
     case K_BODY_YMIN_MM: s_->body_ymin_mm = d.body_ymin_mm; break;
     case K_BODY_YMAX_MM: s_->body_ymax_mm = d.body_ymax_mm; break;
+    case K_ON_CONTROLLER_LOST: s_->hold_on_controller_lost = d.hold_on_controller_lost; break;
     default: break;
   }
 }
@@ -600,6 +604,20 @@ void SettingsParser::apply(int key, const char* v, size_t n, bool quoted) {
       if (!ok) break;
       memcpy(s_->ids, ids, sizeof(ids));
       return;
+    }
+    case K_ON_CONTROLLER_LOST: {
+      // what a run does when the session that started it is lost
+      if (n == 4 && !strncmp(v, "hold", 4)) {
+        s_->hold_on_controller_lost = true;
+        return;
+      }
+      if (n == 8 && !strncmp(v, "continue", 8)) {
+        s_->hold_on_controller_lost = false;
+        return;
+      }
+      echo(t, v, n);
+      t.add(" is not hold or continue");
+      break;
     }
     case K_BODY_XMIN_MM:
     case K_BODY_XMAX_MM:

@@ -55,6 +55,9 @@ struct Settings {
   uint16_t link_clearance_mm;                      // L0 and L2 keep at least this apart
   int16_t body_xmin_mm, body_xmax_mm;              // the body box the links keep out of
   int16_t body_ymin_mm, body_ymax_mm;
+  // a run started over TCP whose session is lost (closed, quiet, peer dead):
+  // true holds the arm (the default), false lets the run go on (on_controller_lost)
+  bool hold_on_controller_lost;
   // derived by finish()
   bool wifi_enabled;                               // an SSID is configured
   bool tcp_control;                                // a valid link_key is configured
