@@ -330,7 +330,7 @@ class Bench(object):
 
     # the store
     def upload(self, name, data, link=None):
-        rep = (link or self.link).upload(name, data, timeout=30)
+        rep = (link or self.link).upload(name, data, timeout=30, replace=True)
         self.expected[name.upper()] = bytes(data)
         return rep
 
@@ -812,7 +812,7 @@ class Campaign(object):
         cut = rng.randint(0, len(data) - 1)
         o.params["cut"] = "%d/%d" % (cut, len(data))
         try:
-            up.command("put %s %d %08x" % (name, len(data), crc), timeout=10)
+            up.command("put %s %d %08x replace" % (name, len(data), crc), timeout=10)
             if cut:
                 up._t.send(data[:cut], 10)
             time.sleep(rng.uniform(0, 0.2))
@@ -847,7 +847,7 @@ class Campaign(object):
             o.params["how"] = "flipped"
         real = zlib.crc32(sent) & 0xFFFFFFFF
         try:
-            b.link.command("put %s %d %08x" % (name, len(sent), said), timeout=10)
+            b.link.command("put %s %d %08x replace" % (name, len(sent), said), timeout=10)
             b.link._t.send(sent, 10)
             rep = b.link._read_reply(time.monotonic() + 15)
             o.detected = False
@@ -890,7 +890,7 @@ class Campaign(object):
         host_ok = host_accepts(bad)
         o.params["host"] = "ok" if host_ok else "refuses"
         try:
-            rep = b.link.upload(name, bad, timeout=30)
+            rep = b.link.upload(name, bad, timeout=30, replace=True)
             device_ok = True
             b.expected[name.upper()] = bad
         except LinkError as e:

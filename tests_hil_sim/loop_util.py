@@ -314,7 +314,7 @@ class LoopRig(rig.Rig):
 
     def upload(self, link, name, data):
         """Upload over link (authenticated); the final reply."""
-        return link.upload(name, data, timeout=30)
+        return link.upload(name, data, timeout=30, replace=True)
 
     def stored(self, link, name):
         """`show NAME`'s data lines (the stored file, line by line)."""
@@ -418,12 +418,12 @@ def record_after(chain, t, timeout=10.0):
 
 
 def put_raw(link, name, data, crc=None, size=None):
-    """`put NAME SIZE CRC32` then data as given (crc/size may lie); the final
-    reply or the LinkError it ended in."""
+    """`put NAME SIZE CRC32 replace` then data as given (crc/size may lie);
+    the final reply or the LinkError it ended in."""
     import zlib
     size = len(data) if size is None else size
     crc = (zlib.crc32(data) & 0xFFFFFFFF) if crc is None else crc
-    ready = link.command("put %s %d %08x" % (name, size, crc), timeout=10)
+    ready = link.command("put %s %d %08x replace" % (name, size, crc), timeout=10)
     assert ready.text.startswith("ready"), ready.line
     link._t.send(data, 10)
     try:

@@ -41,7 +41,7 @@ def test_upload_cut_off_halfway_keeps_the_previous_file(stored):
     new = lu.preset("swing")
     t0 = r.chain.record.instructions[-1]["t"]
     cut = link                               # the session with control uploads, then vanishes
-    ready = cut.command("put PUSH %d %08x" % (len(new), __import__("zlib").crc32(new) & 0xFFFFFFFF))
+    ready = cut.command("put PUSH %d %08x replace" % (len(new), __import__("zlib").crc32(new) & 0xFFFFFFFF))
     assert ready.text.startswith("ready"), ready.line
     cut._t.send(new[:len(new) // 2], 10)
     cut.close()

@@ -315,17 +315,19 @@ class Link:
 
     # --- upload
 
-    def upload(self, name, data, progress=None, timeout=None, chunk=512):
-        """put NAME SIZE CRC32, then the bytes; returns the device's final reply.
+    def upload(self, name, data, progress=None, timeout=None, chunk=512, replace=False):
+        """put NAME SIZE CRC32 [replace], then the bytes; returns the device's final reply.
 
         progress(sent, total) is called after each chunk. Raises LinkError
-        with the device's reason (CRC, stall, the store's check) on failure."""
+        with the device's reason (CRC, stall, the store's check) on failure;
+        LinkError('exists') when NAME holds a different trajectory and
+        replace is false (a replacement is always explicit)."""
         check_name(name)
         data = bytes(data)
         if not data:
             raise LinkError("args", "nothing to upload (0 bytes)")
         crc = zlib.crc32(data) & 0xFFFFFFFF
-        ready = self.command(f"put {name} {len(data)} {crc:08x}", timeout)
+        ready = self.command(f"put {name} {len(data)} {crc:08x}" + (" replace" if replace else ""), timeout)
         if not ready.text.startswith("ready"):
             raise LinkError("upload", f"unexpected answer to put: {ready.line!r}")
         sent = 0

@@ -289,8 +289,12 @@ class AppRig {
   std::string put(const std::string& name, const std::string& data) {
     return put_crc(name, data, ref_crc32(data));
   }
-  std::string put_crc(const std::string& name, const std::string& data, uint32_t crc) {
-    Reply r = command("put " + name + " " + std::to_string(data.size()) + " " + hex8(crc));
+  // put NAME ... replace: NAME may hold a different trajectory now
+  std::string put_replace(const std::string& name, const std::string& data) {
+    return put_crc(name, data, ref_crc32(data), true);
+  }
+  std::string put_crc(const std::string& name, const std::string& data, uint32_t crc, bool replace = false) {
+    Reply r = command("put " + name + " " + std::to_string(data.size()) + " " + hex8(crc) + (replace ? " replace" : ""));
     if (!starts(r.final_line, "ok ready")) return r.final_line;
     board.console_stream.input += data;
     return wait_reply_end();

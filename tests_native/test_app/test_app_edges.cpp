@@ -75,7 +75,7 @@ TEST_F(AppTest, UploadDuringARunLeavesTheRunAlone) {
   ASSERT_TRUE(rig.command("run WAVE").ok());
   ASSERT_FALSE(rig.wait_event("run approached", 500).empty());
   std::string v2 = ptrj({{0, 2048, 2048, 2048, 500}, {1500, 1948, 2048, 2048, 500}});
-  std::string r = rig.put("WAVE", v2);
+  std::string r = rig.put_replace("WAVE", v2);
   EXPECT_TRUE(has(r, "version=2")) << r;
   std::string end = wait_run_end(rig);
   EXPECT_TRUE(starts(end, "* run finished name=WAVE")) << end;

@@ -121,7 +121,7 @@ TEST_F(AppTest, ShowOfAFileReplacedMeanwhileIsNeverAMixOfTwoVersions) {
   peer.input += "show BIG\n";
   rig.run(5);
   // meanwhile the console replaces it
-  std::string stored = rig.put("BIG", v2);
+  std::string stored = rig.put_replace("BIG", v2);
   ASSERT_TRUE(starts(stored, "ok stored BIG")) << stored;
   ASSERT_TRUE(has(stored, "version=2")) << stored;
   peer.write_limit = (size_t)-1;

@@ -153,7 +153,7 @@ TEST_F(SliceTest, TheUploaderLeavingMidCheckKeepsTheOldVersion) {
   tcp_auth(0);
   std::string data = big_file();
   data.replace(data.find("2148"), 4, "2149");
-  Reply r = tcp(0, "put BIG " + std::to_string(data.size()) + " " + hex8(ref_crc32(data)));
+  Reply r = tcp(0, "put BIG " + std::to_string(data.size()) + " " + hex8(ref_crc32(data)) + " replace");
   ASSERT_TRUE(starts(r.final_line, "ok ready")) << r.final_line;
   rig.board.tcp[0].input += data;
   rig.run(40);  // the data is in (1 KB a service), the check is under way
@@ -162,7 +162,7 @@ TEST_F(SliceTest, TheUploaderLeavingMidCheckKeepsTheOldVersion) {
   Reply l = rig.command("list");
   std::string all = l.all();
   EXPECT_TRUE(has(all, "BIG size=" + std::to_string(big_file().size()) + " version=1")) << all;
-  EXPECT_TRUE(starts(rig.put("BIG", data), "ok stored BIG")) << "the next upload works";
+  EXPECT_TRUE(starts(rig.put_replace("BIG", data), "ok stored BIG")) << "the next upload works";
 }
 
 // A run of an unknown name after an upload was called unsafe: the sink's

@@ -30,7 +30,7 @@ TEST_F(AppTest, InvalidSecondVersionIsRefusedAndTheFirstStays) {
   ASSERT_TRUE(starts(rig.put("WAVE", good), "ok stored"));
   // R1 beyond +90 deg (3072)
   std::string bad = ptrj({{0, 2148, 2048, 2048, 500}, {1000, 2148, 3100, 2048, 500}});
-  std::string r = rig.put("WAVE", bad);
+  std::string r = rig.put_replace("WAVE", bad);
   EXPECT_TRUE(starts(r, "error upload")) << r;
   EXPECT_TRUE(has(r, "R1")) << "names the channel: " << r;
   EXPECT_TRUE(has(r, "3100")) << "names the value: " << r;
@@ -43,7 +43,7 @@ TEST_F(AppTest, InvalidSecondVersionIsRefusedAndTheFirstStays) {
   for (size_t i = 0; i < s.data.size(); ++i) shown += s.data[i] + "\n";
   EXPECT_EQ(good, shown);
   // a malformed file is refused too, naming its line
-  r = rig.put("WAVE", "PTRJ 1\nactuators 1 2 3 4\nunits ms count\nwaypoints 2\n0 2048 2048 2048 500\nend\n");
+  r = rig.put_replace("WAVE", "PTRJ 1\nactuators 1 2 3 4\nunits ms count\nwaypoints 2\n0 2048 2048 2048 500\nend\n");
   EXPECT_TRUE(starts(r, "error upload")) << r;
   EXPECT_TRUE(has(r, "line")) << r;
 }
@@ -62,11 +62,36 @@ TEST_F(AppTest, WrongCrcIsRefusedAndNothingStored) {
   EXPECT_TRUE(st.ok()) << st.all();
 }
 
+// Issue 21 §4: push_maneuver_v1 uploaded after push_maneuver_v2 replaced the
+// push as PUSH_MAN with no warning, and `run PUSH_MAN` ran the swing. A
+// different trajectory under a stored name goes only with `replace`.
+TEST_F(AppTest, APutOverADifferentTrajectoryNeedsReplace) {
+  ASSERT_TRUE(rig.boot());
+  std::string push = wave_file();
+  ASSERT_TRUE(starts(rig.put("PUSH_MAN", push), "ok stored"));
+  std::string swing = ptrj({{0, 2048, 2048, 2048, 500}, {1500, 2148, 2048, 2048, 500}});
+  std::string r = rig.put("PUSH_MAN", swing);
+  EXPECT_EQ("error exists: PUSH_MAN already holds a different trajectory (" + std::to_string(push.size()) +
+                " bytes, crc " + hex8(ref_crc32(push)) + ", version 1); put PUSH_MAN SIZE CRC32 replace replaces it",
+            r);
+  Reply l = rig.command("list");
+  ASSERT_EQ(1u, l.data.size()) << l.all();
+  EXPECT_TRUE(has(l.data[0], "version=1 crc32=" + hex8(ref_crc32(push)))) << l.all();
+  // the console is in step: the refused data never started
+  EXPECT_TRUE(rig.command("status").ok());
+  // the same content again needs no replace (a retried upload)
+  EXPECT_TRUE(starts(rig.put("PUSH_MAN", push), "ok stored")) << "same content";
+  // and an explicit replace replaces
+  r = rig.put_replace("PUSH_MAN", swing);
+  EXPECT_TRUE(starts(r, "ok stored PUSH_MAN")) << r;
+  EXPECT_TRUE(has(rig.command("list").data[0], "crc32=" + hex8(ref_crc32(swing))));
+}
+
 TEST_F(AppTest, SecondVersionReplacesTheFirst) {
   ASSERT_TRUE(rig.boot());
   ASSERT_TRUE(starts(rig.put("WAVE", wave_file()), "ok stored"));
   std::string v2 = ptrj({{0, 2048, 2048, 2048, 500}, {1500, 2148, 2048, 2048, 500}});
-  std::string r = rig.put("WAVE", v2);
+  std::string r = rig.put_replace("WAVE", v2);
   EXPECT_TRUE(has(r, "version=2 waypoints=2 planned_ms=1500")) << r;
   Reply l = rig.command("list");
   ASSERT_EQ(1u, l.data.size()) << l.all();

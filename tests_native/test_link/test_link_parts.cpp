@@ -125,9 +125,15 @@ TEST(Parser, Put) {
   EXPECT_STREQ(p.c.name, "push");
   EXPECT_EQ(p.c.number, 1234u);
   EXPECT_EQ(p.c.crc, 0x0badf00du);
-  EXPECT_EQ(parse_error("put push 1234"), "args: put takes NAME SIZE CRC32");
-  EXPECT_EQ(parse_error("put push 0 00000000"), "args: put SIZE 0 is outside 1..262144");
-  EXPECT_EQ(parse_error("put push 262145 00000000"), "args: put SIZE 262145 is outside 1..262144");
+  EXPECT_EQ(parse_error("put push 1234"), "args: put takes NAME SIZE CRC32 [replace]");
+  EXPECT_FALSE(p.c.replace);
+  Parsed r = parse("put push 1234 0BADf00d REPLACE");
+  ASSERT_TRUE(r.ok);
+  EXPECT_TRUE(r.c.replace);
+  EXPECT_EQ(parse_error("put push 1234 0BADf00d now"), "args: put's last word may only be replace, not 'now'");
+  EXPECT_EQ(parse_error("put push 1234 0BADf00d replace now"), "args: put takes NAME SIZE CRC32 [replace]");
+  EXPECT_EQ(parse_error("put push 0 00000000"), "args: put SIZE 0 is outside 1..131072");
+  EXPECT_EQ(parse_error("put push 131073 00000000"), "args: put SIZE 131073 is outside 1..131072");
   EXPECT_EQ(parse_error("put push 12k 00000000"), "args: put SIZE '12k' is not a decimal number");
   EXPECT_EQ(parse_error("put push 10 1234567"),
             "args: put CRC32 '1234567' must be 8 hex digits (zlib crc32 of the data)");
@@ -186,7 +192,7 @@ TEST(Parser, WrongArgumentCounts) {
   EXPECT_EQ(parse_error("log a b"), "args: log takes [NAME]");
   EXPECT_EQ(parse_error("torque"), "args: torque takes on|off");
   EXPECT_EQ(parse_error("scan 1 2 3 4 5 6 7"), "args: scan takes no arguments");
-  EXPECT_EQ(parse_error("put a 1 2 3 4 5"), "args: put takes NAME SIZE CRC32");
+  EXPECT_EQ(parse_error("put a 1 2 3 4 5"), "args: put takes NAME SIZE CRC32 [replace]");
 }
 
 TEST(Parser, BadKeywords) {

@@ -1248,6 +1248,18 @@ void App::cmd_baud(Session& s, const Command& c) {
 
 // --- uploads: the store behind the device's own checks ----------------------
 
+static_assert(LINK_MAX_UPLOAD_BYTES == PERSEUS_STORE_MAX_BYTES, "put takes exactly what the store keeps");
+
+// Issue 21 §4: a shortened name once silently replaced another maneuver.
+bool App::upload_may_store(const char* name, uint32_t size, uint32_t crc, bool replace, char* err, size_t cap) {
+  StoreEntry e;
+  if (replace || !store_.find(name, &e) || (e.size == size && e.crc32 == crc)) return true;
+  TextBuf t(err, cap);
+  t.add(e.name).add(" already holds a different trajectory (").add_u32(e.size).add(" bytes, crc ");
+  t.add_hex32(e.crc32).add(", version ").add_u32(e.seq).add("); put ").add(e.name).add(" SIZE CRC32 replace replaces it");
+  return false;
+}
+
 bool App::upload_begin(const char* name, uint32_t size, uint32_t crc, char* err, size_t cap) {
   copy_name(upload_name_, sizeof upload_name_, name);
   return store_.upload_begin(name, size, crc, err, cap);

@@ -84,6 +84,7 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void on_control_lost(hostlink::Session& s, const char* why) override;
   // hostlink::UploadSink (the trajectory store, behind validation)
   bool upload_begin(const char* name, uint32_t size, uint32_t crc, char* err, size_t cap) override;
+  bool upload_may_store(const char* name, uint32_t size, uint32_t crc, bool replace, char* err, size_t cap) override;
   bool upload_write(const uint8_t* d, size_t n, char* err, size_t cap) override;
   Commit upload_commit(char* msg, size_t cap) override;
   void upload_abort() override;

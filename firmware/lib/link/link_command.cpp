@@ -8,7 +8,7 @@ namespace hostlink {
 
 namespace {
 
-const size_t MAX_WORDS = 5;  // one more than any command takes, to detect extras
+const size_t MAX_WORDS = 6;  // one more than any command takes (put's 5), to detect extras
 const size_t QUOTE_MAX = 24; // characters of a bad word quoted back
 
 struct Word {
@@ -34,7 +34,7 @@ const VerbInfo VERBS[] = {
     {"torque", Verb::TORQUE, "torque takes on|off"},
     {"scan", Verb::SCAN, "scan takes no arguments"},
     {"baud", Verb::BAUD, "baud takes N (9600 57600 115200 1000000 2000000 3000000 4000000 4500000)"},
-    {"put", Verb::PUT, "put takes NAME SIZE CRC32"},
+    {"put", Verb::PUT, "put takes NAME SIZE CRC32 [replace]"},
     {"auth", Verb::AUTH, "auth takes [RESPONSE]"},
     {"watch", Verb::WATCH, "watch takes on|off"},
     {"release", Verb::RELEASE, "release takes no arguments"},
@@ -264,7 +264,16 @@ bool parse_command(const char* line, Command& out, char* err, size_t cap) {
       break;
     }
     case Verb::PUT: {
-      if (args != 3) goto usage;
+      if (args != 3 && args != 4) goto usage;
+      if (args == 4) {
+        if (!word_is(w[4], "replace")) {
+          char r[QUOTE_MAX + 4];
+          word_copy(w[4], r, sizeof r);
+          begin_err(t, "args").add("put's last word may only be replace, not ").add_quoted(r, QUOTE_MAX);
+          return false;
+        }
+        out.replace = true;
+      }
       if (!take_name(w[1], out, err, cap)) return false;
       char q[QUOTE_MAX + 4];
       word_copy(w[2], q, sizeof q);

@@ -44,6 +44,7 @@ struct Command {
   bool has_response;                 // auth RESPONSE
   uint8_t response[LINK_KEY_BYTES];
   bool extra_words;                  // stop: words after it (ignored, the arm stops anyway)
+  bool replace;                      // put ... replace: a different stored trajectory of that name may go
 };
 
 // Parse one line (NUL-terminated, no line end). True with out filled, or

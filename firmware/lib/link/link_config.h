@@ -43,9 +43,11 @@
 #define LINK_MAX_TCP_SESSIONS 3
 #endif
 
-// Largest upload accepted by put (a 1024-waypoint PTRJ file is about 30 KB).
+// Largest upload accepted by put: the store's largest file
+// (PERSEUS_STORE_MAX_BYTES, checked equal in app.cpp); a 1024-waypoint PTRJ
+// file is about 30 KB, 1024 full 96-byte lines fit.
 #ifndef LINK_MAX_UPLOAD_BYTES
-#define LINK_MAX_UPLOAD_BYTES (256UL * 1024UL)
+#define LINK_MAX_UPLOAD_BYTES 131072UL
 #endif
 
 // Default time without a byte after which an upload is abandoned (run-time settable).

@@ -28,7 +28,8 @@ const char* const HELP_LINES[] = {
     "scan                     look for the actuators on the chain",
     "baud N                   move the whole chain to baud N",
     "reboot                   reboot the actuators (clears hardware errors; torque off)",
-    "put NAME SIZE CRC32      upload SIZE bytes after 'ok ready' (CRC32: zlib, 8 hex)",
+    "put NAME SIZE CRC32 [replace]  upload SIZE bytes after 'ok ready' (CRC32: zlib, 8 hex);",
+    "                         replace: NAME may hold a different trajectory now",
     "auth                     get a challenge; auth RESPONSE answers it",
     "                         RESPONSE = hex HMAC-SHA256(key, challenge bytes)",
     "watch on|off             live telemetry as '~ csv' lines",
@@ -711,6 +712,14 @@ void LinkHub::do_put(Session& s, const Command& c) {
   }
   char err[sizeof upload_err_];
   err[0] = '\0';
+  {
+    char why[LINK_MAX_OUT_LINE];
+    why[0] = '\0';
+    if (!sink_.upload_may_store(c.name, c.number, c.crc, c.replace, why, sizeof why)) {
+      s.error("exists", why);
+      return;
+    }
+  }
   if (!sink_.upload_begin(c.name, c.number, c.crc, err, sizeof err)) {
     s.error("upload", err[0] != '\0' ? err : "the store refused the upload");
     return;

@@ -14,6 +14,14 @@ class UploadSink {
   // A new upload of size bytes under name; false with err filled refuses it
   // (nothing is sent then). crc is the sender's CRC-32, for the sink to keep.
   virtual bool upload_begin(const char* name, uint32_t size, uint32_t crc, char* err, size_t cap) = 0;
+  // Before upload_begin: may NAME take this content? False (err says why,
+  // the reply is `error exists: ...`) when a different trajectory is stored
+  // under NAME and replace was not said: a replacement is always explicit.
+  virtual bool upload_may_store(const char* name, uint32_t size, uint32_t crc, bool replace, char* err,
+                                size_t cap) {
+    (void)name, (void)size, (void)crc, (void)replace, (void)err, (void)cap;
+    return true;
+  }
   // The next n bytes; false with err filled fails the upload (the link then
   // swallows the rest of the data, calls upload_abort and reports err).
   virtual bool upload_write(const uint8_t* d, size_t n, char* err, size_t cap) = 0;
