@@ -65,9 +65,38 @@ def _hold_sessions(r, n):
     return held
 
 
-def test_stop_gets_through_when_every_session_is_taken(loop_rig):  # noqa: F811
+def _read_until(s, prefix, timeout=10.0):
+    """Lines until one starts with prefix; that line."""
+    deadline = time.monotonic() + timeout
+    seen = []
+    while time.monotonic() < deadline:
+        line = _read_line(s, timeout=max(0.1, deadline - time.monotonic()))
+        if line.startswith(prefix):
+            return line
+        seen.append(line)
+    raise AssertionError("no line starting %r within %.0f s: %s" % (prefix, timeout, seen))
+
+
+def test_stop_gets_through_when_strangers_hold_every_session(loop_rig):  # noqa: F811
     r = loop_rig()
     held = _hold_sessions(r, 3)
+    t0 = time.monotonic()
+    s = _connect(r)
+    s.sendall(b"stop\n")
+    # the oldest stranger makes room (after LINK_PREEMPT_MIN_AGE_MS): a real session
+    assert _read_until(s, "ok stopped").startswith("ok stopped")
+    assert time.monotonic() - t0 < 5.0
+    told = _read_all(held[0], 5.0)      # the oldest was told why, and closed
+    assert "every session is in use and a newer connection is waiting" in told, told
+    s.sendall(b"status\n")
+    assert _read_until(s, "ok ").startswith("ok ")   # and the newcomer keeps its session
+    for h in held + [s]:
+        h.close()
+
+
+def test_stop_gate_when_every_session_is_authenticated(loop_rig):  # noqa: F811
+    r = loop_rig()
+    held = [r.link() for _ in range(3)]
     s = _connect(r)
     s.sendall(b"stop\n")
     assert _read_line(s).startswith("ok stopped"), "stop was not honoured on a full device"
@@ -114,7 +143,7 @@ def test_silent_strangers_are_closed_and_free_their_slots(loop_rig):  # noqa: F8
         h.sendall(b"x")                 # a byte, never a line end
     for h in held:
         got = _read_all(h, timeout=90.0)
-        assert "closing tcp" in got and "no command for 30.0 s" in got, got
+        assert "closing tcp" in got and "not authenticated within 30.0 s of connecting" in got, got
     assert time.monotonic() - t0 < 90.0
     link = r.link()                     # a slot is free again, with full rights
     assert link.command("torque off").ok
@@ -136,7 +165,7 @@ def test_accept_without_a_file_descriptor_does_not_spin(loop_rig):  # noqa: F811
     r = loop_rig()
     pid = r.fw.proc.pid
     base = _cpu_share(pid, 2.0)
-    held = _hold_sessions(r, 3)         # every session taken: the next goes to the gate
+    held = [r.link() for _ in range(3)]  # every session authenticated: the next goes to the gate
     nfd = len(os.listdir("/proc/%d/fd" % pid))
     soft, hard = resource.prlimit(pid, resource.RLIMIT_NOFILE, (nfd, resource.prlimit(pid, resource.RLIMIT_NOFILE)[1]))
     waiting = [_connect(r) for _ in range(3)]   # queued in the backlog: accept has no descriptor
@@ -165,3 +194,28 @@ def test_auth_back_off_is_per_source(loop_rig):  # noqa: F811
     operator = r.link()                 # 127.0.0.1: not locked out by the stranger
     assert operator.command("torque off").ok
     stranger.close()
+
+
+def test_a_peer_that_reads_nothing_does_not_spin_the_loop(loop_rig):  # noqa: F811
+    """Issue 21 §6: 50 KB of `help` lines from a stranger that reads nothing
+    made perseus-native spin at 93-95 % of a core: the loop polled for input
+    it had stopped taking. It polls only for what it can serve now."""
+    r = loop_rig()
+    pid = r.fw.proc.pid
+    base = _cpu_share(pid, 2.0)
+    s = _connect(r)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    s.settimeout(0.0)
+    sent = 0
+    deadline = time.monotonic() + 5.0
+    while sent < 50 * 1024 and time.monotonic() < deadline:
+        try:
+            sent += s.send(b"help\n" * 64)
+        except BlockingIOError:
+            time.sleep(0.01)
+    assert sent > 4096, "the device took almost nothing (%d bytes): nothing to judge" % sent
+    time.sleep(0.5)
+    share = _cpu_share(pid, 3.0)
+    assert share < max(0.15, 3 * base), "the loop spins: %.0f %% of a core (idle %.0f %%)" % (100 * share, 100 * base)
+    s.close()
+    assert r.link().command("status").ok

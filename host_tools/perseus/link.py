@@ -106,6 +106,36 @@ def parse_key(key):
     return key
 
 
+def udp_stop(host, port, timeout=1.0, every=0.1):
+    """`stop` as a UDP datagram to the link port, sent again every `every`
+    seconds until the device answers; the answer (``ok stopped: ...``).
+
+    No client can keep this stop out (docs/host-link.md): it needs no
+    session. Raises LinkTimeout when no answer came within timeout."""
+    deadline = time.monotonic() + timeout
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.connect((host, port))
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise LinkTimeout(f"no answer to a UDP stop from {host}:{port} within {timeout:.1f} s")
+            try:
+                s.send(b"stop\n")
+            except OSError:
+                pass  # ICMP unreachable from an earlier datagram: try again
+            s.settimeout(min(every, left))
+            try:
+                answer = s.recv(512).decode("ascii", "replace").strip()
+            except socket.timeout:
+                continue
+            except OSError:
+                time.sleep(min(every, max(0.0, deadline - time.monotonic())))
+                continue
+            if answer.startswith("ok stopped"):
+                return answer
+            raise LinkError("udp", f"unexpected answer to a UDP stop: {answer!r}")
+
+
 def check_name(name):
     """The device's rule for names; raises LinkError naming the problem."""
     if not isinstance(name, str) or not NAME_RE.match(name):

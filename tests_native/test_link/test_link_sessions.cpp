@@ -593,6 +593,30 @@ TEST(AuthGuard, SourcesAreForgottenAndTheTableNeverOverflows) {
 
 // --- uploads: the whole upload is bounded, not only the gap between bytes
 
+// Issue 21 §6: a 127 KB upload at about 1 KB/s was stored, and then its
+// session closed at once as quiet: upload bytes did not count as activity.
+TEST(Upload, ASlowUploadIsActivityAndKeepsItsSession) {
+  Rig r;
+  FakeStream& t = r.connect(0);
+  ASSERT_EQ(r.auth(t), "ok authenticated");
+  const size_t size = 127 * 1024;  // 127 s at 1 KB/s: beyond the 2 min quiet limit
+  std::string d(size, 'u');
+  ASSERT_EQ(r.cmd(t, "put slow " + std::to_string(size) + " " + crc_of(d)).substr(0, 8), "ok ready");
+  std::vector<std::string> got;
+  for (size_t sent = 0; sent < size; sent += 1024) {
+    t.send(d.substr(sent, 1024));
+    r.service(1, 1000);
+    for (const std::string& l : t.take_lines()) got.push_back(l);
+  }
+  r.service(5);
+  for (const std::string& l : t.take_lines()) got.push_back(l);
+  ASSERT_FALSE(got.empty());
+  EXPECT_EQ(got.back().substr(0, 16), "ok stored slow 1") << ::testing::PrintToString(got);
+  r.service(3, 1000);
+  EXPECT_FALSE(t.closed_by_device) << ::testing::PrintToString(t.take_lines());
+  EXPECT_EQ(r.cmd(t, "status"), "ok status");
+}
+
 TEST(Upload, DrippingClientCannotHoldTheUploadOpen) {
   Rig r;
   FakeStream& t = r.connect(0);
