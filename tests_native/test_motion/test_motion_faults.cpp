@@ -228,17 +228,18 @@ TEST(MotionStart, RefusedBadTrajectoryOrChain) {
   EXPECT_FALSE(rig.ex.start(*t, MODE_SMOOTH, rig.fb, rig.now_us, &why));
   EXPECT_NE(nullptr, strstr(why, "fewer than 2"));
   make_push(t);
-  t->wp[4].t_ms = t->wp[3].t_ms;
-  EXPECT_FALSE(rig.ex.start(*t, MODE_SMOOTH, rig.fb, rig.now_us, &why));
-  EXPECT_NE(nullptr, strstr(why, "times do not increase"));
-  make_push(t);
   t->wp[0].t_ms = 5;
   EXPECT_FALSE(rig.ex.start(*t, MODE_SMOOTH, rig.fb, rig.now_us, &why));
   EXPECT_NE(nullptr, strstr(why, "t = 0"));
+  // the whole file is the caller's to check, before it posts the run
+  make_push(t);
+  EXPECT_EQ(nullptr, Executor::trajectory_problem(*t));
+  t->wp[4].t_ms = t->wp[3].t_ms;
+  EXPECT_NE(nullptr, strstr(Executor::trajectory_problem(*t), "times do not increase"));
   make_push(t);
   t->wp[2].goal[1] = 4096;
-  EXPECT_FALSE(rig.ex.start(*t, MODE_SMOOTH, rig.fb, rig.now_us, &why));
-  EXPECT_NE(nullptr, strstr(why, "4095"));
+  EXPECT_NE(nullptr, strstr(Executor::trajectory_problem(*t), "4095"));
+  EXPECT_NE(nullptr, strstr(Executor::trajectory_problem(*t = Trajectory()), "fewer than 2"));
   make_push(t);
   EXPECT_FALSE(rig.ex.start(*t, (MotionMode)7, rig.fb, rig.now_us, &why));
   EXPECT_NE(nullptr, strstr(why, "mode"));
@@ -247,6 +248,22 @@ TEST(MotionStart, RefusedBadTrajectoryOrChain) {
   EXPECT_FALSE(rig.ex.start(*t, MODE_SMOOTH, rig.fb, rig.now_us, &why));
   EXPECT_STREQ("R0 does not reply", why);
   EXPECT_EQ(PHASE_IDLE, rig.ex.phase());
+}
+
+// Issue 23 §3: the first cycle of a 1024-waypoint run re-validated the whole
+// file inside the control interrupt (37 604 instructions, over a 1 ms
+// period). start() checks only the shape; the scan is trajectory_problem's,
+// in the caller's context: a fault deep in the file is not start()'s to see.
+TEST(MotionStart, StartDoesNotScanTheWholeFile) {
+  Rig rig;
+  const double from[3] = {0, 0, 0};
+  const double to[3] = {10, 10, 10};
+  make_linear(&g_traj, PERSEUS_MAX_WAYPOINTS, 102300, from, to, 1025);
+  rig.place_at(g_traj.wp[0]);
+  g_traj.wp[900].goal[2] = 4096;  // only a scan sees it
+  ASSERT_NE(nullptr, Executor::trajectory_problem(g_traj));
+  const char* why = nullptr;
+  EXPECT_TRUE(rig.ex.start(g_traj, MODE_SMOOTH, rig.fb, rig.now_us, &why)) << why;
 }
 
 TEST(MotionEvents, SmoothRunEventsInOrder) {

@@ -1145,6 +1145,10 @@ void App::service_run_check() {
     return;
   }
   if (!run_preconditions(s)) return;  // the chain may have changed while the file was checked
+  if (const char* why = Executor::trajectory_problem(run_traj_)) {
+    run_refused(s, run_check_mode_, why);  // here, not in the control cycle that starts the run
+    return;
+  }
   start_run(s, run_check_mode_, run_check_name_);
 }
 

@@ -202,12 +202,22 @@ bool Executor::configure(const MotionSettings& s, const char** reason) {
   return true;
 }
 
-// The trajectory as the executor needs it; the parser has checked more.
-static const char* trajectory_problem(const Trajectory& t) {
+// What start() checks itself, in bounded time (it runs in the control
+// interrupt): the shape the executor's indexing relies on.
+static const char* trajectory_shape_problem(const Trajectory& t) {
   if (t.count < 2) return "trajectory has fewer than 2 waypoints";
   if (t.count > PERSEUS_MAX_WAYPOINTS) return "trajectory has more waypoints than the firmware holds (1024)";
   if (t.wp[0].t_ms != 0) return "trajectory's first waypoint is not at t = 0";
   if (t.wp[t.count - 1].t_ms > PERSEUS_MAX_DURATION_MS) return "trajectory is longer than 1 hour";
+  return 0;
+}
+
+// The whole file as the executor needs it (the parser has checked more): in
+// the caller's context, before the run is posted. Scanning 1024 waypoints
+// is 37 k instructions, more than a whole control period on the Due.
+const char* Executor::trajectory_problem(const Trajectory& t) {
+  const char* why = trajectory_shape_problem(t);
+  if (why) return why;
   for (uint16_t k = 0; k < t.count; k++) {
     if (k > 0 && t.wp[k].t_ms <= t.wp[k - 1].t_ms) return "trajectory's waypoint times do not increase";
     for (uint8_t i = 0; i < PERSEUS_CHANNELS; i++) {
@@ -228,7 +238,7 @@ bool Executor::start(const Trajectory& t, MotionMode m, const ChainFeedback& fb,
     why = "unknown motion mode";
   } else if (!fb.valid) {
     why = "no position read from every actuator yet";
-  } else if ((why = trajectory_problem(t)) != 0) {
+  } else if ((why = trajectory_shape_problem(t)) != 0) {
     // why is set
   } else {
     uint8_t cause = motion_link_fault(fb, cfg_.max_missed, &channel, &detail);

@@ -62,8 +62,14 @@ class Executor {
   bool configure(const MotionSettings& s, const char** reason = 0);
   const MotionSettings& settings() const { return cfg_; }
 
+  // The trajectory as a run needs it (times increasing from 0, goals within a
+  // revolution), or 0: the caller checks it before it posts the run, outside
+  // the control interrupt (the whole file: tens of thousands of instructions).
+  static const char* trajectory_problem(const Trajectory& t);
   // Start a run from the present pose (an approach move first); false and a
-  // reason if not possible. t must stay unchanged until the run has ended.
+  // reason if not possible. t must stay unchanged until the run has ended and
+  // have passed trajectory_problem(); start() checks only its shape (bounded
+  // time: it runs in the control cycle).
   bool start(const Trajectory& t, MotionMode m, const ChainFeedback& fb, uint32_t now_us, const char** reason);
   // Hold where the arm is, from the next cycle on (no effect when not running).
   void stop(uint32_t now_us);
