@@ -202,7 +202,8 @@ TEST_F(FastTest, CorruptIdByteIsBlamedOnTheSlotNotTheNamedId) {
 }
 
 // ID 2 is silent: the others' sections still check out (each actuator's CRC
-// covers what was on the wire), and ID 2 times out at its own deadline.
+// covers what was on the wire); ID 2 is still awaited after its own time (its
+// section may only be late) and is missing once ID 3's comes in its place.
 // The request is 18 bytes: the replies are timed from 180 us.
 TEST_F(FastTest, MissingActuatorTimesOutAlone) {
   ASSERT_TRUE(m.start_fast_sync_read(x::PRESENT_POSITION, IDS4, 4));
@@ -214,15 +215,27 @@ TEST_F(FastTest, MissingActuatorTimesOutAlone) {
   EXPECT_FALSE(poll_at(200));
   EXPECT_EQ(dxl::REPLY_OK, m.reply(0).status);
   // ID 2's slot: its 8 bytes at 1 Mbps after ID 1's section = 80 us
-  EXPECT_FALSE(poll_at(279));
-  EXPECT_EQ(dxl::REPLY_PENDING, m.reply(1).status);
   EXPECT_FALSE(poll_at(280));
-  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(1).status);
+  EXPECT_EQ(dxl::REPLY_PENDING, m.reply(1).status);
   EXPECT_TRUE(poll_at(400));
+  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(1).status);
   EXPECT_EQ(dxl::REPLY_OK, m.reply(2).status);
   EXPECT_EQ(dxl::REPLY_OK, m.reply(3).status);
   EXPECT_EQ(2003, m.reply(3).value(x::PRESENT_POSITION));
   EXPECT_EQ(1u, m.stats().timeouts);
+}
+
+// The combined reply late as a whole (by more than the first section's
+// time): no section times out.
+TEST_F(FastTest, CommonDelayTimesNoSectionOut) {
+  ASSERT_TRUE(m.start_fast_sync_read(x::PRESENT_POSITION, IDS4, 4));
+  port.arrive(180 + 400, fast_status(four(2000), 4));
+  EXPECT_FALSE(poll_at(180 + 160));  // the first section's own time (header included)
+  EXPECT_FALSE(poll_at(180 + 300));
+  EXPECT_EQ(dxl::REPLY_PENDING, m.reply(0).status);
+  EXPECT_TRUE(poll_at(180 + 400));
+  ASSERT_TRUE(m.all_ok());
+  EXPECT_EQ(0u, m.stats().timeouts);
 }
 
 // The first listed actuator is silent: the next one's section (header
@@ -237,20 +250,16 @@ TEST_F(FastTest, MissingFirstActuator) {
   for (int i = 1; i < 4; ++i) EXPECT_EQ(dxl::REPLY_OK, m.reply((uint8_t)i).status) << i;
 }
 
-// Nobody answers: each slot (header included while none came) has
-// Return Delay Time + its wire time from the end of the previous one.
-TEST_F(FastTest, SilentChainCascadesDeadlines) {
+// Nobody answers: the wait is every slot's time one after another (header
+// included in each while none came: Return Delay Time + its wire time),
+// then all four time out together.
+TEST_F(FastTest, SilentChainWaitsEverySlotThenTimesAllOut) {
   m.set_return_delay_us(20);
   ASSERT_TRUE(m.start_fast_sync_read(x::PRESENT_POSITION, IDS4, 4));
-  EXPECT_FALSE(poll_at(359));  // 180 + 20 + 160
+  EXPECT_FALSE(poll_at(360));  // 180 + 20 + 160: the first slot's own time
   EXPECT_EQ(dxl::REPLY_PENDING, m.reply(0).status);
-  EXPECT_FALSE(poll_at(360));
-  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(0).status);
-  EXPECT_FALSE(poll_at(539));
-  EXPECT_EQ(dxl::REPLY_PENDING, m.reply(1).status);
-  EXPECT_FALSE(poll_at(540));
-  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(1).status);
-  EXPECT_FALSE(poll_at(719));
+  EXPECT_FALSE(poll_at(899));  // 180 + 4 x 180
+  EXPECT_EQ(0u, m.stats().timeouts);
   EXPECT_TRUE(poll_at(900));
   for (int i = 0; i < 4; ++i) EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply((uint8_t)i).status);
 }

@@ -318,3 +318,41 @@ TEST(PortInPlace, StaleBytesShownBeforeAStartAreDropped) {
 }
 
 }  // namespace
+
+namespace {
+
+// Issue 25 §1: the in-turn path is what the control cycle's budget rests on
+// (with it off the worst cycle rose from 7 856 to 9 625 of 8 400 cycles):
+// four whole replies in one chunk, read out or shown in place, are taken
+// without the decoder ever seeing a packet of them, noise before them too.
+TEST(SyncReadInTurn, WholeRepliesInTurnBypassTheDecoder) {
+  for (int in_place = 0; in_place < 2; ++in_place) {
+    FakePort port(1000000);
+    port.in_place = in_place != 0;
+    dxl::Master m(port);
+    ASSERT_TRUE(m.start_sync_read(126, 10, IDS4, 4));
+    Bytes stream;
+    for (uint8_t id = 1; id <= 4; ++id) {
+      const Bytes p = status(id, 0, feedback(id, 100 * id, 0));
+      stream.insert(stream.end(), p.begin(), p.end());
+    }
+    port.arrive(0, stream);
+    port.now = 300;
+    EXPECT_TRUE(m.poll()) << in_place;
+    ASSERT_TRUE(m.all_ok()) << in_place;
+    EXPECT_EQ(0u, m.decoder().packets()) << in_place;
+    EXPECT_EQ(0u, m.decoder().garbage_bytes()) << in_place;
+    // the same replies behind a byte of noise: the noise is the decoder's, the replies are not
+    ASSERT_TRUE(m.start_sync_read(126, 10, IDS4, 4));
+    Bytes noisy(1, 0x00);
+    noisy.insert(noisy.end(), stream.begin(), stream.end());
+    port.arrive(300, noisy);
+    port.now = 600;
+    EXPECT_TRUE(m.poll()) << in_place;
+    ASSERT_TRUE(m.all_ok()) << in_place;
+    EXPECT_EQ(1u, m.decoder().garbage_bytes()) << in_place;
+    EXPECT_EQ(0u, m.decoder().packets()) << in_place;
+  }
+}
+
+}  // namespace

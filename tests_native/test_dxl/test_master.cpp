@@ -139,13 +139,16 @@ TEST_F(MasterTest, LateReplyAfterTimeoutIsNotTakenByTheNextSyncRead) {
   EXPECT_FALSE(poll_at(t));
   EXPECT_FALSE(poll_at(t + 200));
   EXPECT_FALSE(poll_at(t + 400));
-  EXPECT_TRUE(poll_at(t + 600));  // ID 4 answered (early): nothing left to wait for
-  // nobody is blamed for ID 4's slowness: IDs 1..3 answered in their turns
-  for (uint8_t i = 0; i < 3; ++i) {
+  EXPECT_FALSE(poll_at(t + 600));
+  EXPECT_TRUE(poll_at(t + 800));
+  // nobody is blamed for ID 4's slowness: IDs 1..3 answered in their turns,
+  // and ID 4's own fresh reply is the one kept (the late copy came before
+  // ID 1's reply: older than this read)
+  for (uint8_t i = 0; i < 4; ++i) {
     EXPECT_EQ(dxl::REPLY_OK, m.reply(i).status) << int(i);
     EXPECT_EQ(10 * (i + 1), m.reply(i).value(x::PRESENT_POSITION)) << int(i);
   }
-  EXPECT_EQ(dxl::REPLY_OK, m.reply(3).status);
+  EXPECT_EQ(1u, m.stats().stray_packets);
 }
 
 // Sync read of 4 at 1 Mbps: request 10 + 4 + 4 = 18 bytes = 180 us; each
@@ -197,16 +200,73 @@ TEST_F(MasterTest, SyncReadMissingLastReplyTimesOutFromPreviousReply) {
   EXPECT_EQ(3u, m.stats().replies_ok);
 }
 
-// All silent: each slot starts where the previous one timed out.
-TEST_F(MasterTest, SyncReadAllSilentCascadesDeadlines) {
+// All silent: the wait lasts every slot's time one after another from the
+// end of the request, and then all of them time out together (a slot whose
+// own time has passed is not judged alone: its reply may only be late).
+TEST_F(MasterTest, SyncReadAllSilentWaitsEverySlotThenTimesAllOut) {
   ASSERT_TRUE(m.start_sync_read(x::PRESENT_POSITION, IDS4, 4));
-  EXPECT_FALSE(poll_at(180 + 160 - 1));
   EXPECT_FALSE(poll_at(180 + 160));
-  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(0).status);
-  EXPECT_EQ(dxl::REPLY_PENDING, m.reply(1).status);
-  EXPECT_TRUE(poll_at(180 + 4 * 160));  // one late poll settles the rest
+  EXPECT_EQ(dxl::REPLY_PENDING, m.reply(0).status);
+  EXPECT_FALSE(poll_at(180 + 4 * 160 - 1));
+  EXPECT_EQ(0u, m.stats().timeouts);
+  EXPECT_TRUE(poll_at(180 + 4 * 160));
   for (int i = 0; i < 4; ++i) EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply((uint8_t)i).status);
   EXPECT_EQ(4u, m.stats().timeouts);
+}
+
+// Issue 21 §6: a delay common to the whole exchange (a loaded host, a slow
+// pty: every reply late by the same 300 us, more than one slot's 160 us)
+// times no slot out while the replies come in order; before, the first
+// slot's own clock expired and R0 was blamed for everyone's delay.
+TEST_F(MasterTest, CommonDelayTimesNoSlotOut) {
+  ASSERT_TRUE(m.start_sync_read(x::PRESENT_POSITION, IDS4, 4));
+  const uint32_t late = 300;
+  for (int i = 0; i < 4; ++i) port.arrive(180 + late + 160 * (uint32_t)i, status((uint8_t)(i + 1), 0, le32(100 + i)));
+  EXPECT_FALSE(poll_at(180 + 160));      // slot 0's own time is over, nothing has come
+  EXPECT_FALSE(poll_at(180 + 160 + 50));
+  EXPECT_EQ(dxl::REPLY_PENDING, m.reply(0).status);
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(poll_at(180 + late + 160 * (uint32_t)i)) << i;
+  EXPECT_TRUE(poll_at(180 + late + 3 * 160));
+  for (uint8_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(dxl::REPLY_OK, m.reply(i).status) << int(i);
+    EXPECT_EQ(100 + i, m.reply(i).value(x::PRESENT_POSITION)) << int(i);
+  }
+  EXPECT_EQ(0u, m.stats().timeouts);
+}
+
+// The same common delay with ID 2 really missing: ID 2 is named, nobody else.
+TEST_F(MasterTest, CommonDelayBlamesOnlyTheMissingServo) {
+  ASSERT_TRUE(m.start_sync_read(x::PRESENT_POSITION, IDS4, 4));
+  const uint32_t late = 300;
+  port.arrive(180 + late, status(1, 0, le32(1)));
+  port.arrive(180 + late + 320, status(3, 0, le32(3)));  // ID 2 never answers
+  port.arrive(180 + late + 480, status(4, 0, le32(4)));
+  EXPECT_FALSE(poll_at(180 + 160 + 10));
+  EXPECT_FALSE(poll_at(180 + late));
+  EXPECT_FALSE(poll_at(180 + late + 200));  // ID 2's own time is over: still awaited
+  EXPECT_EQ(dxl::REPLY_PENDING, m.reply(1).status);
+  EXPECT_FALSE(poll_at(180 + late + 320));  // ID 3 in ID 2's place: ID 2 is missing
+  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(1).status);
+  EXPECT_TRUE(poll_at(180 + late + 480));
+  EXPECT_EQ(dxl::REPLY_OK, m.reply(0).status);
+  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(1).status);
+  EXPECT_EQ(dxl::REPLY_OK, m.reply(2).status);
+  EXPECT_EQ(dxl::REPLY_OK, m.reply(3).status);
+  EXPECT_EQ(1u, m.stats().timeouts);
+}
+
+// The last one missing behind a common delay: it is named once the wait
+// (from the last reply, its own slot) is over.
+TEST_F(MasterTest, CommonDelayThenLastMissingTimesOutFromTheLastReply) {
+  ASSERT_TRUE(m.start_sync_read(x::PRESENT_POSITION, IDS4, 4));
+  const uint32_t late = 300;
+  for (int i = 0; i < 3; ++i) port.arrive(180 + late + 160 * (uint32_t)i, status((uint8_t)(i + 1), 0, le32(i)));
+  const uint32_t last = 180 + late + 320;
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(poll_at(180 + late + 160 * (uint32_t)i));
+  EXPECT_FALSE(poll_at(last + 159));
+  EXPECT_TRUE(poll_at(last + 160));
+  for (uint8_t i = 0; i < 3; ++i) EXPECT_EQ(dxl::REPLY_OK, m.reply(i).status) << int(i);
+  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(3).status);
 }
 
 TEST_F(MasterTest, OutOfOrderReplyMarksSkippedAsMissing) {
@@ -224,8 +284,9 @@ TEST_F(MasterTest, OutOfOrderReplyMarksSkippedAsMissing) {
 }
 
 // Before anyone has answered, a packet ahead of its turn (a late one of the
-// last transaction) does not settle the ones listed before it: each runs to
-// its own deadline, so a slow actuator is not blamed on them.
+// last transaction) does not settle the ones listed before it. ID 1's reply
+// after it proves it old (replies come in list order): ID 3 did not answer
+// this read, and its stale copy is not passed off as this read's.
 TEST_F(MasterTest, FirstPacketAheadOfItsTurnDoesNotBlameTheOnesBefore) {
   ASSERT_TRUE(m.start_sync_read(x::PRESENT_POSITION, IDS4, 4));
   port.arrive(150, status(3, 0, le32(333)));  // left over from last time
@@ -236,7 +297,66 @@ TEST_F(MasterTest, FirstPacketAheadOfItsTurnDoesNotBlameTheOnesBefore) {
   EXPECT_FALSE(poll_at(200));
   EXPECT_FALSE(poll_at(350));
   EXPECT_TRUE(poll_at(500));
-  for (uint8_t i = 0; i < 4; ++i) EXPECT_EQ(dxl::REPLY_OK, m.reply(i).status) << int(i);
+  EXPECT_EQ(dxl::REPLY_OK, m.reply(0).status);
+  EXPECT_EQ(dxl::REPLY_OK, m.reply(1).status);
+  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(2).status);
+  EXPECT_EQ(dxl::REPLY_OK, m.reply(3).status);
+  EXPECT_EQ(3u, m.stats().replies_ok);
+  EXPECT_EQ(1u, m.stats().stray_packets);
+}
+
+// The first actuators missing: the replies that come ahead of their turn,
+// in list order, are the real ones and stand once the first slot's wait is over.
+TEST_F(MasterTest, FirstMissingTheOthersAheadOfTheirTurnStand) {
+  ASSERT_TRUE(m.start_sync_read(x::PRESENT_POSITION, IDS4, 4));
+  port.arrive(200, status(2, 0, le32(2)));
+  port.arrive(250, status(3, 0, le32(3)));
+  port.arrive(300, status(4, 0, le32(4)));
+  EXPECT_FALSE(poll_at(300));
+  EXPECT_FALSE(poll_at(180 + 160 - 1));
+  EXPECT_TRUE(poll_at(180 + 160));  // only ID 1's slot was still awaited
+  EXPECT_EQ(dxl::REPLY_TIMEOUT, m.reply(0).status);
+  for (uint8_t i = 1; i < 4; ++i) {
+    EXPECT_EQ(dxl::REPLY_OK, m.reply(i).status) << int(i);
+    EXPECT_EQ(i + 1, m.reply(i).value(x::PRESENT_POSITION)) << int(i);
+  }
+  EXPECT_EQ(0u, m.stats().stray_packets);
+}
+
+// Issue 25 §1: a late old reply from ID 2 ahead of four fresh replies. The
+// fresh in-turn reply is right (the old one came before ID 1's: older than
+// this read); the stale copy is dropped and counted as stray, never kept.
+// Delivered one at a time (the decoder) and all in one chunk (the in-turn
+// fast path must hand an early copy to the decoder's judgement).
+TEST_F(MasterTest, StaleEarlyCopyLosesToTheFreshInTurnReply) {
+  for (int chunked = 0; chunked < 2; ++chunked) {
+    port.now += 100000;
+    m.reset_stats();
+    ASSERT_TRUE(m.start_sync_read(x::PRESENT_POSITION, IDS4, 4));
+    const uint32_t t0 = port.now;
+    port.arrive(t0 + 185, status(2, 0, le32(222)));  // last read's, late
+    if (chunked) {
+      Bytes fresh;
+      for (uint8_t id = 1; id <= 4; ++id) {
+        Bytes p = status(id, 0, le32(10 * id));
+        fresh.insert(fresh.end(), p.begin(), p.end());
+      }
+      port.arrive(t0 + 300, fresh);
+      EXPECT_FALSE(poll_at(t0 + 185));
+      EXPECT_TRUE(poll_at(t0 + 300));
+    } else {
+      for (uint8_t id = 1; id <= 4; ++id) port.arrive(t0 + 200 + 100 * id, status(id, 0, le32(10 * id)));
+      EXPECT_FALSE(poll_at(t0 + 185));
+      for (uint8_t id = 1; id <= 3; ++id) EXPECT_FALSE(poll_at(t0 + 200 + 100 * id)) << int(id);
+      EXPECT_TRUE(poll_at(t0 + 600));
+    }
+    for (uint8_t i = 0; i < 4; ++i) {
+      EXPECT_EQ(dxl::REPLY_OK, m.reply(i).status) << chunked << " " << int(i);
+      EXPECT_EQ(10 * (i + 1), m.reply(i).value(x::PRESENT_POSITION)) << chunked << " " << int(i);
+    }
+    EXPECT_EQ(4u, m.stats().replies_ok) << chunked;
+    EXPECT_EQ(1u, m.stats().stray_packets) << chunked;
+  }
 }
 
 TEST_F(MasterTest, StalePacketOfALaterIdThenTheRealRepliesAllCount) {
@@ -251,9 +371,10 @@ TEST_F(MasterTest, StalePacketOfALaterIdThenTheRealRepliesAllCount) {
   EXPECT_FALSE(poll_at(350));
   EXPECT_FALSE(poll_at(500));
   EXPECT_TRUE(poll_at(650));
-  // nobody is blamed; the early copy stands for ID 3 (a cycle old at worst)
-  // and the second one is counted as stray
+  // nobody is blamed; ID 3's fresh reply is kept, the stale copy counted as stray
   for (uint8_t i = 0; i < 4; ++i) EXPECT_EQ(dxl::REPLY_OK, m.reply(i).status) << int(i);
+  EXPECT_EQ(3, m.reply(2).value(x::PRESENT_POSITION));
+  EXPECT_EQ(4u, m.stats().replies_ok);
   EXPECT_EQ(1u, m.stats().stray_packets);
 }
 

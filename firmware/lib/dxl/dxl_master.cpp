@@ -28,7 +28,7 @@ int32_t Reply::value_in_block(const Entry& e, uint16_t block_addr) const {
 
 Master::Master(Port& port)
     : port_(port), fast_(false), tx_src_(tx_), tx_len_(0), tx_done_(0), n_(0), cur_(0), busy_(false), tx_complete_(false),
-      any_id_(false), slot_fault_(REPLY_PENDING), return_delay_us_(500), margin_us_(0),
+      any_id_(false), any_early_(false), slot_fault_(REPLY_PENDING), return_delay_us_(500), margin_us_(0),
       level_(2), baud_(0), line_free_(0), line_known_(false), t_start_(0), ref_(0),
       tx_deadline_(0), window_end_(0), last_duration_us_(0), last_error_(ERR_NONE), req_inst_(0), req_n_(0),
       req_addr_(0), req_len_(0), req_size_(0), wr_n_(0), wr_addr_(0), wr_size_(0), wr_head_crc_(0) {
@@ -109,6 +109,7 @@ void Master::arm() {
   n_ = 0;
   cur_ = 0;
   any_id_ = false;
+  any_early_ = false;
 }
 
 // Arm one expected reply (in the order the actuators will answer).
@@ -193,15 +194,28 @@ void Master::begin_tx(uint32_t now) {
   if (tx_complete_ && n_ == 0 && !any_id_) finish(now);  // nothing to wait for
 }
 
-// Deadline of reply i: its slot starts when the previous one settled (or our
-// packet ended), then Return Delay Time, its own wire time, and the margin.
-// A Fast Sync Read's section i: each actuator may wait its own Return
-// Delay Time (the e-manual does not say it does not), then its section, plus
-// the header while that has not come.
-uint32_t Master::deadline(uint8_t i) const {
+// Time reply i is given in the wait: Return Delay Time, its own wire time
+// and the margin. A Fast Sync Read's section i: each actuator may wait its
+// own Return Delay Time (the e-manual does not say it does not), then its
+// section, plus the header while that has not come.
+uint32_t Master::slot_us(uint8_t i) const {
   uint32_t bytes = status_bytes(want_[i].params);
   if (fast_) bytes = (uint32_t)want_[i].params + 4u + (fast_dec_.header_seen() ? 0u : 8u);
-  return ref_ + return_delay_us_ + wire_time_us(bytes, baud_) + margin_us_;
+  return return_delay_us_ + wire_time_us(bytes, baud_) + margin_us_;
+}
+
+// When the wait for the replies still missing ends: from our last byte or
+// the last reply taken (ref_), the slots of every reply still awaited one
+// after another. Replies come in list order, so a reply that is missing
+// shows as the next one arriving in its place (answered() blames it then);
+// a delay common to the whole exchange (a loaded host, a slow pty) only
+// shifts them, and is absorbed by the slots behind. Judging each slot on
+// its own clock instead expired the first one and blamed R0 for everyone's delay.
+__attribute__((cold)) uint32_t Master::wait_end() const {
+  uint32_t t = ref_;
+  for (uint8_t i = cur_; i < n_; ++i)
+    if (!early_[i]) t += slot_us(i);
+  return t;
 }
 
 // Take back the count of a judgement that a newer packet replaces.
@@ -257,9 +271,10 @@ void Master::fill(uint8_t i, const StatusPacket& p) { fill_slot(i, p.id, p.error
 // search. The bytes taken; 0 (nothing done) if the first is not such a
 // reply, and the decoder takes it.
 size_t Master::take_in_turn(const uint8_t* buf, size_t n, uint32_t now) {
-  if (!busy_ || any_id_ || !decoder_.idle()) return 0;
+  // an early copy waits for answered() to judge it (stale, or the real one)
+  if (!busy_ || any_id_ || any_early_ || !decoder_.idle()) return 0;
   size_t used = 0;
-  while (cur_ < n_ && !early_[cur_]) {
+  while (cur_ < n_) {
     const ExpectedStatus& w = want_[cur_];
     const size_t k = whole_expected_status(buf + used, n - used, w);
     if (!k) break;
@@ -270,7 +285,6 @@ size_t Master::take_in_turn(const uint8_t* buf, size_t n, uint32_t now) {
   if (!used) return 0;
   ref_ = now;
   slot_fault_ = REPLY_PENDING;
-  take_early(now);
   if (cur_ == n_) finish(now);
   return used;
 }
@@ -311,40 +325,61 @@ void Master::on_event(StatusDecoder::Event ev, uint32_t now) {
   }
   if (j > cur_ && cur_ == 0) {
     // Ahead of its turn before anyone has answered: a late packet of the last
-    // transaction, or the first actuators are missing. Keep it in its own
-    // slot and let the earlier slots run to their own deadlines, so a slow
-    // actuator is never blamed on the ones listed before it.
-    if (replies_[j].status != REPLY_PENDING) {
-      ++stats_.stray_packets;  // the newer copy wins; the older is not counted twice
-      uncount(replies_[j].status);
-    }
-    early_[j] = true;
-    fill(j, p);
+    // transaction, or the first actuators are missing. Kept in its own slot,
+    // the earlier slots still awaited, so a slow actuator is never blamed on
+    // the ones listed before it.
+    early(j, p);
     return;
   }
   answered(j, p, now);
 }
 
-// Reply j arrived in turn: actuators answer in list order, so everyone
-// between missed theirs (except those that already answered).
-void Master::answered(uint8_t j, const StatusPacket& p, uint32_t now) {
-  for (uint8_t k = cur_; k < j; ++k) {
-    if (early_[k]) {
-      early_[k] = false;
-      continue;
-    }
-    settle(k, k == cur_ && slot_fault_ != REPLY_PENDING ? slot_fault_ : REPLY_TIMEOUT);
-  }
-  if (early_[j]) {
-    early_[j] = false;
+// Reply j ahead of its turn: kept in its slot until the slots before it are
+// judged. Real replies come in list order, so a copy kept for a later slot
+// than j is older than this packet: stale, dropped (its slot is awaited again).
+__attribute__((cold)) void Master::early(uint8_t j, const StatusPacket& p) {
+  if (replies_[j].status != REPLY_PENDING) {
+    ++stats_.stray_packets;  // the newer copy wins; the older is not counted twice
     uncount(replies_[j].status);
+  }
+  drop_early_after(j);
+  early_[j] = true;
+  any_early_ = true;
+  fill(j, p);
+}
+
+// The copies kept ahead of their turn for slots after j came before j's
+// reply: left over from the last transaction. Counted as stray, awaited again.
+__attribute__((cold)) void Master::drop_early_after(uint8_t j) {
+  for (uint8_t k = (uint8_t)(j + 1); k < n_; ++k) {
+    if (!early_[k]) continue;
+    early_[k] = false;
+    uncount(replies_[k].status);
+    replies_[k].status = REPLY_PENDING;
+    replies_[k].len = 0;
     ++stats_.stray_packets;
+  }
+}
+
+// Reply j arrived in turn: actuators answer in list order, so everyone
+// between missed theirs. A copy kept ahead of its turn for a later slot is
+// older than this reply: stale (the fresh in-turn reply is the one kept).
+void Master::answered(uint8_t j, const StatusPacket& p, uint32_t now) {
+  for (uint8_t k = cur_; k < j; ++k)
+    settle(k, k == cur_ && slot_fault_ != REPLY_PENDING ? slot_fault_ : REPLY_TIMEOUT);
+  if (any_early_) {
+    drop_early_after(j);
+    any_early_ = false;  // cur_ moves past every slot up to j; none is left ahead
+    if (early_[j]) {
+      early_[j] = false;
+      uncount(replies_[j].status);
+      ++stats_.stray_packets;
+    }
   }
   fill(j, p);
   cur_ = (uint8_t)(j + 1);
   ref_ = now;
   slot_fault_ = REPLY_PENDING;
-  take_early(now);
   if (cur_ == n_) finish(now);
 }
 
@@ -407,14 +442,28 @@ bool Master::take_fast_in_order(uint32_t now) {
   return true;
 }
 
-// The slots after the current one that already answered ahead of their turn;
-// the next slot is timed from now (no earlier than those answers).
-void Master::take_early(uint32_t now) {
-  while (cur_ < n_ && early_[cur_]) {
-    early_[cur_] = false;
-    ++cur_;
-    ref_ = now;
+// The wait is over: the slot whose turn it is failed (a broken packet seen
+// in its turn, one cut short, or nothing), every later one still awaited
+// timed out, and the copies kept ahead of their turn stand (every slot
+// before them missing, they were the real replies).
+__attribute__((cold)) void Master::expire(uint32_t now) {
+  const bool cut = fast_ ? fast_dec_.in_section() : decoder_.in_packet();
+  for (uint8_t i = cur_; i < n_; ++i) {
+    if (early_[i]) {
+      early_[i] = false;
+      continue;
+    }
+    ReplyStatus s = REPLY_TIMEOUT;
+    if (i == cur_) s = slot_fault_ != REPLY_PENDING ? slot_fault_ : cut ? REPLY_MALFORMED : REPLY_TIMEOUT;
+    settle(i, s);
   }
+  cur_ = n_;
+  any_early_ = false;
+  slot_fault_ = REPLY_PENDING;
+  // late bytes of a reply cut short must not be taken by the next transaction
+  decoder_.reset();
+  fast_dec_.reset();
+  finish(now);
 }
 
 // Transaction over; the port is free for the next one.
@@ -490,32 +539,20 @@ bool Master::poll() {
     if (reached(now, window_end_)) finish(now);
     return !busy_;
   }
-  while (cur_ < n_) {
-    uint32_t d = deadline(cur_);
-    if (!reached(now, d)) break;
-    bool cut = fast_ ? fast_dec_.in_section() : decoder_.in_packet();
-    ReplyStatus s = slot_fault_ != REPLY_PENDING ? slot_fault_
-                    : cut                        ? REPLY_MALFORMED  // cut short
-                                                 : REPLY_TIMEOUT;
-    settle(cur_, s);
-    ++cur_;
-    slot_fault_ = REPLY_PENDING;
-    // Late bytes of this reply must not become the next one's. A Fast Sync
-    // Read's sections are one packet: the decoder keeps its place in it,
-    // unless a section was cut, after which the rest cannot be aligned.
-    if (!fast_) decoder_.reset();
-    else if (cut) fast_dec_.reset();
-    ref_ = d;
-    take_early(now);
-  }
+  // the current slot's own time first: the whole wait cannot be over before it
+  if (cur_ < n_ && reached(now, ref_ + slot_us(cur_)) && reached(now, wait_end())) expire(now);
   if (cur_ == n_) finish(now);
   return !busy_;
 }
 
 void Master::abort() {
   if (!busy_) return;
-  for (uint8_t i = cur_; i < n_; ++i) settle(i, REPLY_TIMEOUT);
+  for (uint8_t i = cur_; i < n_; ++i) {
+    if (early_[i]) early_[i] = false;  // kept ahead of its turn: stands, as at the end of the wait
+    else settle(i, REPLY_TIMEOUT);
+  }
   cur_ = n_;
+  any_early_ = false;
   decoder_.reset();
   fast_dec_.reset();
   finish(port_.micros());

@@ -1,7 +1,8 @@
 // Transaction layer of the Dynamixel master: one start_*() call encodes and
 // sends an instruction and arms the replies it will get; poll() advances it
 // without ever blocking. It knows which replies the Status Return Level and
-// broadcast rules promise, gives each one a deadline from the wire time, and
+// broadcast rules promise, waits for them as long as their slots' wire times
+// add up (a reply that is missing shows as the next one in its place), and
 // reports a result per actuator (ok, time-out, CRC error, malformed, servo error).
 #ifndef DXL_MASTER_H
 #define DXL_MASTER_H
@@ -157,7 +158,9 @@ class Master {
   bool launch(size_t len);
   bool launch_from(const uint8_t* packet, size_t len);
   void begin_tx(uint32_t now);
-  void take_early(uint32_t now);
+  void early(uint8_t j, const StatusPacket& p);
+  void drop_early_after(uint8_t j);
+  void expire(uint32_t now);
   void uncount(ReplyStatus s);
   void expect(uint8_t id, uint16_t len);
   bool replies_to_unicast(uint8_t inst) const;
@@ -170,7 +173,8 @@ class Master {
   void fill_slot(uint8_t i, uint8_t id, uint8_t error, const uint8_t* params, uint16_t param_len);
   size_t take_in_turn(const uint8_t* buf, size_t n, uint32_t now);
   void settle(uint8_t i, ReplyStatus s);
-  uint32_t deadline(uint8_t i) const;
+  uint32_t slot_us(uint8_t i) const;
+  uint32_t wait_end() const;
   void finish(uint32_t now);
   bool start_write_like(uint8_t inst, uint8_t id, uint16_t addr, const uint8_t* data,
                         uint16_t len);
@@ -194,10 +198,11 @@ class Master {
   const uint8_t* tx_src_;  // the packet being sent: tx_, or the kept request req_
   size_t tx_len_, tx_done_;
   Reply replies_[MAX_REPLIES];
-  bool early_[MAX_REPLIES];   // answered before the slots ahead of it
+  bool early_[MAX_REPLIES];   // answered before the slots ahead of it (only while none has answered in turn)
   ExpectedStatus want_[MAX_REPLIES];  // each slot's reply: its length, and header for take_in_turn()
   uint8_t n_, cur_;
   bool busy_, tx_complete_, any_id_;
+  bool any_early_;  // some early_[i] is set
   ReplyStatus slot_fault_;  // a broken packet seen while waiting for reply cur_
   uint32_t return_delay_us_, margin_us_;
   uint8_t level_;
