@@ -28,6 +28,8 @@ struct Plant {
   double vmax_cps = 3413;     // no-load 50 rev/min
   double amax_cps2 = 80000;
   bool report_current = true; // false: Present Current reads 0 (only the position checks see a block)
+  double pwm_limit = 885;     // the servo's PWM Limit (885 = 100 %)
+  double p_gain = 900;        // its Position P Gain
 
   // Present Current (2.69 mA units) of a position-mode XH430 at 12 V: the
   // factory P gain (900/128) drives PWM = 7.03 x error of its 885 full scale;
@@ -36,9 +38,10 @@ struct Plant {
   int16_t current(int i) const {
     if (!report_current) return 0;
     const PlantAxis& a = ax[i];
-    double pwm = 7.03 * (a.target - a.pos) / 885.0;
-    if (pwm > 1) pwm = 1;
-    if (pwm < -1) pwm = -1;
+    double pwm = p_gain / 128.0 * (a.target - a.pos) / 885.0;
+    const double cap = pwm_limit / 885.0;
+    if (pwm > cap) pwm = cap;
+    if (pwm < -cap) pwm = -cap;
     double c = 483.0 * (pwm - a.vel / vmax_cps);
     if (c > 483) c = 483;
     if (c < -483) c = -483;

@@ -157,3 +157,162 @@ TEST(MotionStall, SettingsAreChecked) {
   EXPECT_NE(nullptr, strstr(why, "stall_ms"));
   EXPECT_NE(nullptr, strstr(Executor::cause_name(CAUSE_STALL), "stall"));
 }
+
+// --- StallWatch on its own: feedback made by hand, both directions, a joint
+// that creeps, and the threshold following the drive limits (issue 21 §5).
+namespace {
+
+struct Watch {
+  StallWatch w;
+  MotionSettings s;
+  ChainFeedback fb;
+  uint16_t ref[PERSEUS_CHANNELS];
+  uint32_t now_us = 5000000;
+  Watch() {
+    motion_default_settings(&s);
+    w.clear();
+    memset(&fb, 0, sizeof fb);
+    for (int i = 0; i < PERSEUS_CHANNELS; i++) {
+      fb.read_ok[i] = true;
+      fb.present[i] = 2048;
+      ref[i] = 2048;
+    }
+    fb.fresh = true;
+  }
+  // One 10 ms exchange with joint 1 at pos, its reference ref1, its current
+  // cur; the channel the watch names (MOTION_CHANNEL_NONE: none).
+  uint8_t step(int32_t pos, int32_t ref1, int16_t cur, int32_t* ma = nullptr) {
+    now_us += 10000;
+    fb.present[1] = pos;
+    ref[1] = (uint16_t)ref1;
+    fb.current[1] = cur;
+    int32_t m = 0;
+    uint8_t ch = w.update(now_us, fb, ref, s, &m);
+    if (ma) *ma = m;
+    return ch;
+  }
+  // Cycles (10 ms) until a stall is named, at most n; -1 if none.
+  // pos(k), ref(k), cur(k) give joint 1's feedback at cycle k.
+  template <typename P, typename R, typename C>
+  int cycles_to_stall(int n, P pos, R ref1, C cur) {
+    for (int k = 0; k < n; k++)
+      if (step(pos(k), ref1(k), cur(k)) == 1) return k;
+    return -1;
+  }
+};
+
+}  // namespace
+
+// Pushing towards lower counts: the current is negative and the reference
+// below the horn. The stall is caught as in the other direction (|current|).
+TEST(StallWatch, BlockedEitherWayIsCaught) {
+  for (int dir = -1; dir <= 1; dir += 2) {
+    Watch t;
+    const int16_t cur = (int16_t)(dir * 400);
+    int k = t.cycles_to_stall(100, [](int) { return 2048; }, [dir](int) { return 2048 + dir * 120; },
+                              [cur](int) { return cur; });
+    ASSERT_GE(k, 0) << "direction " << dir;
+    // the window opens at the first pushing exchange; PERSEUS_STALL_MS later it is a stall
+    EXPECT_EQ(PERSEUS_STALL_MS / 10, k) << "direction " << dir;
+    int32_t ma = 0;
+    Watch again;
+    for (int i = 0; i <= k; i++) again.step(2048, 2048 + dir * 120, cur, &ma);
+    EXPECT_EQ(400 * 269 / 100, ma) << "the current in mA, without its sign; direction " << dir;
+  }
+}
+
+// A joint that creeps while pushing (an obstacle that gives a little, a
+// slipping clutch): 4 counts per 100 ms, under stall_motion a window, either
+// way, while its goal runs off. Still a stall.
+TEST(StallWatch, CreepingJointIsCaughtEitherWay) {
+  for (int dir = -1; dir <= 1; dir += 2) {
+    Watch t;
+    const int16_t cur = (int16_t)(dir * 350);
+    int k = t.cycles_to_stall(100, [dir](int c) { return 2048 + dir * (c * 4 / 10); },
+                              [dir](int c) { return 2048 + dir * (60 + 5 * c); }, [cur](int) { return cur; });
+    EXPECT_GE(k, PERSEUS_STALL_MS / 10) << "direction " << dir;
+    EXPECT_LE(k, PERSEUS_STALL_MS / 10 + 2) << "direction " << dir;
+  }
+}
+
+// Loaded but following, either way: the horn moves more than stall_motion in
+// every window (30 counts a cycle), behind its goal at high current. Not a
+// stall, in the negative direction too (the motion is measured both ways).
+TEST(StallWatch, LoadedJointThatFollowsEitherWayIsNotAStall) {
+  for (int dir = -1; dir <= 1; dir += 2) {
+    Watch t;
+    const int16_t cur = (int16_t)(dir * 450);
+    int k = t.cycles_to_stall(100, [dir](int c) { return 2048 + dir * 3 * c; },
+                              [dir](int c) { return 2048 + dir * (3 * c + 80); }, [cur](int) { return cur; });
+    EXPECT_EQ(-1, k) << "direction " << dir;
+  }
+}
+
+// Pushing, but the current is under the threshold or the horn is close to
+// its reference: not a stall, either way.
+TEST(StallWatch, LowCurrentOrSmallErrorIsNotAStall) {
+  for (int dir = -1; dir <= 1; dir += 2) {
+    Watch low;
+    EXPECT_EQ(-1, low.cycles_to_stall(100, [](int) { return 2048; }, [dir](int) { return 2048 + dir * 120; },
+                                      [dir](int) { return (int16_t)(dir * (PERSEUS_STALL_CURRENT - 1)); }));
+    Watch near;
+    EXPECT_EQ(-1, near.cycles_to_stall(100, [](int) { return 2048; },
+                                       [dir](int) { return 2048 + dir * (PERSEUS_STALL_ERROR - 1); },
+                                       [dir](int) { return (int16_t)(dir * 480); }));
+  }
+}
+
+// The threshold is stall_current at full drive and follows the limits the
+// chain writes: PWM Limit 450 caps a blocked joint at 483 x 450 / 885 = 245
+// units (the issue measured 246), so the threshold is 290 x 245 / 483 = 147;
+// a P gain of 150 reaches only 150 / 128 x 200 = 234 of PWM at the tracking
+// limit (127 units: threshold 76); a Current Limit under the draw caps it too.
+TEST(StallWatch, ThresholdFollowsTheDriveLimits) {
+  MotionSettings s;
+  motion_default_settings(&s);
+  EXPECT_EQ(PERSEUS_STALL_CURRENT, StallWatch::threshold(s));
+  MotionSettings pwm = s;
+  pwm.drive_pwm_limit = 450;
+  EXPECT_EQ(290 * (483 * 450 / 885) / 483, StallWatch::threshold(pwm));
+  MotionSettings gain = s;
+  gain.drive_p_gain = 150;
+  EXPECT_EQ(290 * (483 * (150 * 200 / 128) / 885) / 483, StallWatch::threshold(gain));
+  MotionSettings cur = s;
+  cur.drive_current_limit = 200;
+  EXPECT_EQ(290 * 200 / 483, StallWatch::threshold(cur));
+  MotionSettings none = s;
+  none.drive_pwm_limit = 0;
+  EXPECT_EQ(1, StallWatch::threshold(none));
+  // and the watch uses it: 246 units behind a PWM Limit of 450 is a stall
+  Watch t;
+  t.s = pwm;
+  EXPECT_GE(t.cycles_to_stall(100, [](int) { return 2048; }, [](int) { return 2300; }, [](int) { return (int16_t)-246; }), 0);
+  Watch fixed;  // with the limits at full drive the same current is not
+  EXPECT_EQ(-1, fixed.cycles_to_stall(100, [](int) { return 2048; }, [](int) { return 2300; }, [](int) { return (int16_t)-246; }));
+}
+
+// The issue's case on the simulated arm: a servo whose PWM Limit is 450
+// draws 246 units when blocked, under the fixed threshold of 290. With the
+// settings saying what the chain wrote, the stall check catches it long
+// before the tracking limit; told full drive, it does not (the old behaviour).
+static RunSummary blocked_with_pwm_limit(uint16_t configured) {
+  Rig rig;
+  MotionSettings s;
+  motion_default_settings(&s);
+  s.drive_pwm_limit = configured;
+  const char* why = nullptr;
+  EXPECT_TRUE(rig.ex.configure(s, &why)) << why;
+  rig.plant.pwm_limit = 450;
+  start_push(&rig, 30);
+  rig.plant.ax[1].blocked = true;
+  run_out(&rig, 1000);
+  return rig.ex.summary();
+}
+
+TEST(MotionStall, PwmLimitBelowTheThresholdIsStillCaught) {
+  RunSummary caught = blocked_with_pwm_limit(450);
+  EXPECT_EQ(CAUSE_STALL, caught.fail_cause) << Executor::cause_name(caught.fail_cause);
+  EXPECT_EQ(1, caught.fail_channel);
+  RunSummary told_full = blocked_with_pwm_limit(885);
+  EXPECT_EQ(CAUSE_TRACKING, told_full.fail_cause) << Executor::cause_name(told_full.fail_cause);
+}

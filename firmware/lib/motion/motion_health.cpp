@@ -103,14 +103,30 @@ void StallWatch::clear() {
   for (uint8_t i = 0; i < PERSEUS_JOINTS; i++) pushing_[i] = false;
 }
 
+// A blocked horn has no back-EMF: its current is the drive's PWM share of
+// the stall current. The PWM is KPP/128 x error (e-manual, position mode),
+// at most PWM Limit; the largest error a run reaches is the tracking limit.
+// A PWM Limit of 450 (left by another program) caps a blocked joint at 246
+// units, under a fixed 290: the threshold must follow the limits.
+int32_t StallWatch::threshold(const MotionSettings& s) {
+  uint32_t pwm = s.drive_pwm_limit < MOTION_PWM_FULL_SCALE ? s.drive_pwm_limit : MOTION_PWM_FULL_SCALE;
+  const uint32_t reach = (uint32_t)s.drive_p_gain * s.tracking_limit / 128u;
+  if (reach < pwm) pwm = reach;
+  uint32_t draw = MOTION_STALL_DRAW_FULL * pwm / MOTION_PWM_FULL_SCALE;
+  if (draw > s.drive_current_limit) draw = s.drive_current_limit;
+  const int32_t t = (int32_t)((uint32_t)s.stall_current * draw / MOTION_STALL_DRAW_FULL);
+  return t > 0 ? t : 1;
+}
+
 uint8_t StallWatch::update(uint32_t now_us, const ChainFeedback& fb, const uint16_t reference[PERSEUS_CHANNELS],
                            const MotionSettings& s, int32_t* current_ma) {
   *current_ma = 0;
+  const int32_t limit = threshold(s);
   PERSEUS_UNROLL_JOINTS
   for (uint8_t i = 0; i < PERSEUS_JOINTS; i++) {
     if (!fb.read_ok[i]) continue;  // says nothing either way
     int32_t current = fb.current[i] < 0 ? -(int32_t)fb.current[i] : fb.current[i];
-    bool pushing = current >= s.stall_current && distance(fb.present[i], reference[i]) >= s.stall_error;
+    bool pushing = current >= limit && distance(fb.present[i], reference[i]) >= s.stall_error;
     if (!pushing) {
       pushing_[i] = false;
       continue;

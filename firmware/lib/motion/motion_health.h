@@ -41,12 +41,18 @@ class GoalHistory {
 uint16_t motion_tracking_error(const ChainFeedback& fb, const uint16_t reference[PERSEUS_CHANNELS],
                                uint8_t* channel);
 
-// The stall check, joint by joint: Present Current at least stall_current
-// and the position at least stall_error behind the reference, while the horn
-// moves no more than stall_motion, for stall_ms in a row.
+// The stall check, joint by joint: |Present Current| at least the threshold
+// (stall_current scaled to what the drive limits let the servo draw) and the
+// position at least stall_error behind the reference (either way), while the
+// horn moves no more than stall_motion (either way), for stall_ms in a row.
 class StallWatch {
  public:
   void clear();
+  // The |Present Current| of a pushing joint: stall_current for a drive that
+  // reaches full PWM, in proportion to the share of it a blocked servo can
+  // draw under the configured PWM Limit, P gain (its drive at the tracking
+  // limit's error) and Current Limit; at least 1.
+  static int32_t threshold(const MotionSettings& s);
   // One fresh exchange; the first joint stalled for stall_ms (*current_ma
   // gets its current) or MOTION_CHANNEL_NONE.
   uint8_t update(uint32_t now_us, const ChainFeedback& fb, const uint16_t reference[PERSEUS_CHANNELS],

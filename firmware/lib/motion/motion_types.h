@@ -62,6 +62,23 @@ struct MotionOutput {
   uint16_t goal[PERSEUS_CHANNELS];      // file counts
 };
 
+// The drive limits bring-up writes to every actuator (ChainConfig) and the
+// stall check derives its threshold from (XH430-W210 e-manual factory values:
+// PWM Limit 885 = 100 %, Current Limit 648 x 2.69 mA, Position P Gain 900).
+#ifndef PERSEUS_PWM_LIMIT
+#define PERSEUS_PWM_LIMIT 885
+#endif
+#ifndef PERSEUS_CURRENT_LIMIT
+#define PERSEUS_CURRENT_LIMIT 648
+#endif
+#ifndef PERSEUS_POSITION_P_GAIN
+#define PERSEUS_POSITION_P_GAIN 900
+#endif
+// A horn held still at full PWM draws the stall current, 1.3 A at 12 V =
+// 483 units of 2.69 mA (datasheet); PWM 885 is full scale.
+#define MOTION_PWM_FULL_SCALE 885
+#define MOTION_STALL_DRAW_FULL 483
+
 struct MotionSettings {
   uint32_t period_us;                   // nominal control period (late-cycle accounting)
   uint32_t approach_velocity_cps;       // peak speed of the channel that moves furthest
@@ -78,6 +95,14 @@ struct MotionSettings {
   uint16_t stall_error;                 // ... with at least this many counts behind its (delayed) goal ...
   uint16_t stall_motion;                // ... moving no more than this ...
   uint32_t stall_ms;                    // ... for this long
+  // What the actuators can draw under the limits bring-up wrote (the same
+  // numbers as ChainConfig's; defaults: the chain's defaults). stall_current
+  // is the threshold of a drive at full PWM; a lower PWM Limit (or a P gain
+  // that cannot reach it before tracking_limit ends the run, or a Current
+  // Limit below the draw) lowers it in proportion (StallWatch::threshold()).
+  uint16_t drive_pwm_limit = PERSEUS_PWM_LIMIT;
+  uint16_t drive_current_limit = PERSEUS_CURRENT_LIMIT;
+  uint16_t drive_p_gain = PERSEUS_POSITION_P_GAIN;
 };
 
 enum MotionEventType : uint8_t { EV_STARTED, EV_APPROACHED, EV_WAYPOINT, EV_FINISHED, EV_STOPPED, EV_FAILED };
