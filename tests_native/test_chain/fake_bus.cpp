@@ -32,8 +32,19 @@ struct Writable {
 const Writable kWritable[] = {{7, 1},   {8, 1},   {9, 1},   {10, 1},  {11, 1},  {12, 1},
                               {13, 1},  {20, 4},  {24, 4},  {31, 1},  {32, 2},  {34, 2},
                               {36, 2},  {38, 2},  {44, 4},  {48, 4},  {52, 4},  {63, 1},
-                              {64, 1},  {65, 1},  {68, 1},  {98, 1},  {104, 4}, {108, 4},
-                              {112, 4}, {116, 4}};
+                              {64, 1},  {65, 1},  {68, 1},  {76, 2},  {78, 2},  {80, 2},
+                              {82, 2},  {84, 2},  {88, 2},  {90, 2},  {98, 1},  {100, 2},
+                              {102, 2}, {104, 4}, {108, 4}, {112, 4}, {116, 4}};
+
+// RAM at power-on (XH430-W210 e-manual): the gains, Goal PWM = PWM Limit.
+void ram_power_on(Servo& s) {
+  memset(s.table + A_TORQUE, 0, TABLE_SIZE - A_TORQUE);
+  s.table[A_SRL] = 2;
+  s.put16(76, 1920);  // Velocity I Gain
+  s.put16(78, 100);   // Velocity P Gain
+  s.put16(A_POS_P_GAIN, 900);
+  s.put16(A_GOAL_PWM, s.u16(A_PWM_LIMIT));
+}
 
 // Result codes of the status error byte (dynamixel-xh430.md).
 const uint8_t R_INSTRUCTION = 2, R_RANGE = 4, R_LENGTH = 5, R_LIMIT = 6, R_ACCESS = 7;
@@ -88,9 +99,16 @@ void FakeBus::factory(uint32_t baud, uint8_t rdt_reg) {
     s.table[A_BAUD] = static_cast<uint8_t>(baud_reg_of(baud) < 0 ? 1 : baud_reg_of(baud));
     s.table[A_RDT] = rdt_reg;
     s.table[A_OPERATING_MODE] = 3;
+    s.table[A_SECONDARY_ID] = 255;
+    s.table[A_PROTOCOL] = 2;
+    s.table[A_TEMP_LIMIT] = 80;
+    s.put16(A_PWM_LIMIT, 885);
+    s.put16(A_CURRENT_LIMIT, 648);
+    s.put32(A_VELOCITY_LIMIT, 360);
     s.put32(A_MAX_POS, 4095);
     s.put32(A_MIN_POS, 0);
-    s.table[A_SRL] = 2;
+    s.table[A_SHUTDOWN] = 52;
+    ram_power_on(s);
     s.raw = i == 3 ? 500 : 2048;  // the gripper near its open end, the joints at 0 deg
     // A stale goal, far from where the horn is: torque on without writing
     // the goal first would jump to it.
@@ -311,6 +329,9 @@ uint8_t FakeBus::do_write(Servo& s, uint32_t t, uint16_t addr, const uint8_t* da
   else if (addr == A_WATCHDOG && v > 127) result = R_RANGE;
   else if ((addr == A_MIN_POS || addr == A_MAX_POS) && (v < 0 || v > 4095)) result = R_RANGE;
   else if (addr == A_HOMING && (v < -1044479 || v > 1044479)) result = R_RANGE;
+  else if (addr == A_SECONDARY_ID && v > 252 && v != 255) result = R_RANGE;
+  else if (addr == A_PWM_LIMIT && v > 885) result = R_RANGE;
+  else if (addr == A_GOAL_PWM && (int16_t)v > (int16_t)s.u16(A_PWM_LIMIT)) result = R_RANGE;
   else if (addr == A_GOAL && s.watchdog() < 0) result = R_RANGE;  // fired: goals refused until 0 is written
   else if (addr == A_GOAL && s.table[A_OPERATING_MODE] == 3 &&
            (v < s.i32(A_MIN_POS) || v > s.i32(A_MAX_POS)))
@@ -338,8 +359,7 @@ uint8_t FakeBus::do_write(Servo& s, uint32_t t, uint16_t addr, const uint8_t* da
 
 void FakeBus::do_reboot(Servo& s, uint32_t t) {
   int32_t present = s.present_position();
-  memset(s.table + A_TORQUE, 0, TABLE_SIZE - A_TORQUE);  // RAM to power-on values
-  s.table[A_SRL] = 2;
+  ram_power_on(s);  // RAM to power-on values
   s.put32(A_GOAL, present);
   s.booting = true;
   s.boot_until = t + boot_us;

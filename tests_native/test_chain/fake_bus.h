@@ -42,14 +42,27 @@ enum Addr : uint16_t {
   A_RDT = 9,
   A_DRIVE_MODE = 10,
   A_OPERATING_MODE = 11,
+  A_SECONDARY_ID = 12,
+  A_PROTOCOL = 13,
   A_HOMING = 20,
+  A_TEMP_LIMIT = 31,
+  A_PWM_LIMIT = 36,
+  A_CURRENT_LIMIT = 38,
+  A_VELOCITY_LIMIT = 44,
   A_MAX_POS = 48,
   A_MIN_POS = 52,
+  A_SHUTDOWN = 63,
   A_TORQUE = 64,
   A_LED = 65,
   A_SRL = 68,
   A_HW_ERROR = 70,
+  A_POS_D_GAIN = 80,
+  A_POS_I_GAIN = 82,
+  A_POS_P_GAIN = 84,
+  A_FF2_GAIN = 88,
+  A_FF1_GAIN = 90,
   A_WATCHDOG = 98,
+  A_GOAL_PWM = 100,
   A_CURRENT = 126,
   A_PROFILE_ACC = 108,
   A_PROFILE_VEL = 112,
@@ -112,6 +125,11 @@ struct Servo {
 
   uint8_t u8(uint16_t a) const { return table[a]; }
   int32_t i32(uint16_t a) const;
+  uint16_t u16(uint16_t a) const { return static_cast<uint16_t>(table[a] | (table[a + 1] << 8)); }
+  void put16(uint16_t a, uint16_t v) {
+    table[a] = static_cast<uint8_t>(v);
+    table[a + 1] = static_cast<uint8_t>(v >> 8);
+  }
   void put32(uint16_t a, int32_t v);
   int32_t present_position() const { return raw + i32(A_HOMING); }
   int32_t goal() const { return i32(A_GOAL); }

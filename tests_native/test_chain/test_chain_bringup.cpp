@@ -208,3 +208,138 @@ TEST_F(Bringup, OneCorruptAndOneLostReplyAreRetried) {
   EXPECT_EQ(3u, rig.bus.count(I_PING, 4)) << "two lost replies, three pings";
   EXPECT_EQ(2u, rig.bus.count(I_PING, 1));
 }
+
+// --- issue 21 §5: every control-table entry the firmware relies on is
+// written and read back. The list is the test's own, from the XH430-W210
+// e-manual (addresses, sizes, factory values), not chain.cpp's.
+namespace {
+
+struct Relied {
+  uint16_t addr;
+  uint8_t size;
+  const char* name;
+  int32_t joint;      // what it must hold on a joint (R0..R2) ...
+  int32_t gripper;    // ... and on the gripper (default configuration)
+  int32_t foreign;    // what another program might have left in it
+};
+
+const Relied kRelied[] = {
+    {9, 1, "Return Delay Time", 0, 0, 250},
+    {10, 1, "Drive Mode", 0, 0, 1},
+    {11, 1, "Operating Mode", 3, 3, 4},
+    {12, 1, "Secondary ID", 255, 255, 1},
+    {20, 4, "Homing Offset", 0, PERSEUS_GRIPPER_ZERO_OFFSET, 77},
+    {31, 1, "Temperature Limit", 80, 80, 99},
+    {36, 2, "PWM Limit", 885, 885, 450},
+    {38, 2, "Current Limit", 648, 648, 100},
+    {44, 4, "Velocity Limit", 360, 360, 40},
+    {48, 4, "Max Position Limit", PERSEUS_JOINT_MAX_COUNT, PERSEUS_GRIPPER_MAX_COUNT + PERSEUS_GRIPPER_ZERO_OFFSET, 4095},
+    {52, 4, "Min Position Limit", PERSEUS_JOINT_MIN_COUNT, PERSEUS_GRIPPER_MIN_COUNT + PERSEUS_GRIPPER_ZERO_OFFSET, 0},
+    {63, 1, "Shutdown", 52, 52, 0},
+    {80, 2, "Position D Gain", 0, 0, 40},
+    {82, 2, "Position I Gain", 0, 0, 30},
+    {84, 2, "Position P Gain", 900, 900, 150},
+    {88, 2, "Feedforward 2nd Gain", 0, 0, 20},
+    {90, 2, "Feedforward 1st Gain", 0, 0, 10},
+    {100, 2, "Goal PWM", 885, 885, 300},
+    {108, 4, "Profile Acceleration", 0, 0, 50},
+    {112, 4, "Profile Velocity", 0, 0, 120},
+};
+
+void put(Servo& s, const Relied& e, int32_t v) {
+  for (uint8_t k = 0; k < e.size; ++k) s.table[e.addr + k] = static_cast<uint8_t>(static_cast<uint32_t>(v) >> (8 * k));
+}
+int32_t get(const Servo& s, const Relied& e) {
+  uint32_t v = 0;
+  for (uint8_t k = 0; k < e.size; ++k) v |= static_cast<uint32_t>(s.table[e.addr + k]) << (8 * k);
+  return static_cast<int32_t>(v);
+}
+
+}  // namespace
+
+// Servos left by another program with PWM Limit 450, P gain 150, a Secondary
+// ID, and every other relied-on entry changed: bring-up rewrites all of them
+// (the EEPROM ones with torque off), nothing is refused, and the read-back
+// passes. Before, PWM Limit, the gains, the limits and Secondary ID were
+// neither written nor checked.
+TEST_F(Bringup, EveryEntryTheFirmwareReliesOnIsRewritten) {
+  for (uint8_t id = 1; id <= 4; ++id)
+    for (const Relied& e : kRelied) put(rig.bus.servo(id), e, e.foreign);
+  rig.bring_up();
+  for (uint8_t id = 1; id <= 4; ++id) {
+    const Servo& s = rig.bus.servo(id);
+    for (const Relied& e : kRelied)
+      EXPECT_EQ(id == 4 ? e.gripper : e.joint, get(s, e)) << "ID " << int(id) << " " << e.name;
+    EXPECT_EQ(2, s.u8(A_PROTOCOL));
+  }
+  for (const WriteRec& w : rig.bus.writes)
+    EXPECT_EQ(0, w.result) << "write of " << w.addr << " to ID " << int(w.id);
+}
+
+// Each relied-on entry in turn, on one servo, keeps another program's value
+// although its write was acknowledged: bring-up fails naming the actuator,
+// the entry, its address and both values, and the chain stays offline.
+TEST(BringupReadBack, AnyReliedOnEntryThatDoesNotHoldItsValueIsNamed) {
+  for (const Relied& e : kRelied) {
+    for (uint8_t id : {2, 4}) {
+      ChainRig rig;
+      Servo& s = rig.bus.servo(id);
+      put(s, e, e.foreign);
+      s.forget_addr = e.addr;
+      ChainJobResult r = rig.run_job(JOB_BRINGUP);
+      const int32_t want = id == 4 ? e.gripper : e.joint;
+      char text[160];
+      snprintf(text, sizeof text, "ID %d (%s): %s (address %d) reads %d, expected %d", id, id == 4 ? "gripper" : "R1",
+               e.name, e.addr, static_cast<int>(e.foreign), static_cast<int>(want));
+      // a PWM Limit kept at 450 shows first as the Goal PWM of 885 written
+      // after it refused (data range): that names it too
+      if (e.addr == A_PWM_LIMIT)
+        snprintf(text, sizeof text, "ID %d (%s): refused Goal PWM := 885 (result 4)", id, id == 4 ? "gripper" : "R1");
+      EXPECT_FALSE(r.ok) << e.name;
+      EXPECT_EQ(id, r.failed_id) << e.name;
+      EXPECT_TRUE(contains(r.message, text)) << r.message << "\nwanted: " << text;
+      EXPECT_TRUE(r.offline) << e.name;
+      EXPECT_FALSE(rig.chain.online()) << e.name;
+    }
+  }
+}
+
+// Between runs another program lowers a RAM entry (P gain 150, Goal PWM 300):
+// the torque on of the next run reads it back and refuses, naming it.
+TEST_F(Bringup, TorqueOnRefusesADriveChangedSinceBringUp) {
+  rig.bring_up();
+  rig.bus.servo(3).put16(A_POS_P_GAIN, 150);
+  ChainJobResult r = rig.run_job(JOB_TORQUE_ON);
+  EXPECT_FALSE(r.ok);
+  EXPECT_TRUE(contains(r.message, "ID 3 (R2): Position P Gain (address 84) reads 150, expected 900")) << r.message;
+  EXPECT_FALSE(rig.chain.online());
+  ChainJobResult rb = rig.run_job(JOB_BRINGUP);
+  ASSERT_TRUE(rb.ok) << rb.message;
+  EXPECT_EQ(900, rig.bus.servo(3).u16(A_POS_P_GAIN));
+  rig.bus.servo(1).put16(A_GOAL_PWM, 300);
+  r = rig.run_job(JOB_TORQUE_ON);
+  EXPECT_FALSE(r.ok);
+  EXPECT_TRUE(contains(r.message, "ID 1 (R0): Goal PWM (address 100) reads 300, expected 885")) << r.message;
+}
+
+// The drive follows the configuration (the stall check's threshold uses the same numbers).
+TEST_F(Bringup, DriveLimitsAndGainsFollowTheConfiguration) {
+  rig.cfg.pwm_limit = 600;
+  rig.cfg.current_limit = 500;
+  rig.cfg.velocity_limit = 200;
+  rig.cfg.position_p_gain = 640;
+  rig.cfg.position_i_gain = 5;
+  rig.cfg.position_d_gain = 7;
+  rig.configure();
+  rig.bring_up();
+  for (uint8_t id = 1; id <= 4; ++id) {
+    const Servo& s = rig.bus.servo(id);
+    EXPECT_EQ(600, s.u16(A_PWM_LIMIT));
+    EXPECT_EQ(600, s.u16(A_GOAL_PWM));
+    EXPECT_EQ(500, s.u16(A_CURRENT_LIMIT));
+    EXPECT_EQ(200, s.i32(A_VELOCITY_LIMIT));
+    EXPECT_EQ(640, s.u16(A_POS_P_GAIN));
+    EXPECT_EQ(5, s.u16(A_POS_I_GAIN));
+    EXPECT_EQ(7, s.u16(A_POS_D_GAIN));
+  }
+}

@@ -196,7 +196,10 @@ TEST_F(Baud, EveryActuatorMovedThenThePortThenVerified) {
   for (int ch = 0; ch < 4; ++ch) EXPECT_TRUE(rig.fb.read_ok[ch]) << ch;
 }
 
+// The chain is left half at one rate, half at another: offline (it was
+// online before the move) until a bring-up has reached and read back everyone.
 TEST_F(Baud, AnActuatorThatDidNotSwitchIsNamed) {
+  rig.bring_up();
   rig.bus.servo(3).stuck_baud = true;
   ChainJobResult r = rig.run_job(JOB_BAUD, 57600);
   EXPECT_FALSE(r.ok);
@@ -204,6 +207,9 @@ TEST_F(Baud, AnActuatorThatDidNotSwitchIsNamed) {
   EXPECT_EQ(3, r.failed_id);
   EXPECT_TRUE(contains(r.message, "ID 3")) << r.message;
   EXPECT_TRUE(contains(r.message, "57600")) << r.message;
+  EXPECT_TRUE(r.offline);
+  EXPECT_FALSE(rig.chain.online());
+  EXPECT_FALSE(rig.chain.start_job(JOB_TORQUE_ON, 0, 0));
 }
 
 // The actuator switches after its reply; if that reply is lost, a retry at

@@ -100,7 +100,7 @@ TEST_F(Recovery, WriteAcknowledgedButNotKeptFailsTheBringUpNamingIt) {
   ChainJobResult r = rig.run_job(JOB_BRINGUP);
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(4, r.failed_id);
-  EXPECT_TRUE(contains(r.message, "ID 4 (gripper): Homing Offset reads 0, expected 1024")) << r.message;
+  EXPECT_TRUE(contains(r.message, "ID 4 (gripper): Homing Offset (address 20) reads 0, expected 1024")) << r.message;
   EXPECT_FALSE(rig.chain.online());
   EXPECT_FALSE(rig.chain.start_job(JOB_TORQUE_ON, 0, 0));
 }
@@ -112,7 +112,7 @@ TEST_F(Recovery, TorqueOnRefusesAConfigurationThatChangedSinceBringUp) {
   rig.bus.servo(2).put32(A_MAX_POS, 4095);
   ChainJobResult r = rig.run_job(JOB_TORQUE_ON);
   EXPECT_FALSE(r.ok);
-  EXPECT_TRUE(contains(r.message, "ID 2 (R1): Max Position Limit reads 4095, expected 3072")) << r.message;
+  EXPECT_TRUE(contains(r.message, "ID 2 (R1): Max Position Limit (address 48) reads 4095, expected 3072")) << r.message;
   EXPECT_FALSE(rig.chain.torque_on());
   EXPECT_FALSE(rig.chain.online());
   for (uint8_t id = 1; id <= 4; ++id) EXPECT_EQ(-1, rig.bus.first_write(id, A_TORQUE, 1)) << "ID " << int(id);
@@ -176,6 +176,30 @@ TEST_F(Recovery, OneMissAfterARecoveryDoesNotTakeTheChainOfflineAgain) {
   ChainJobResult rb = rig.run_job(JOB_REBOOT);
   ASSERT_TRUE(rb.ok) << rb.message;
   ASSERT_TRUE(rig.chain.online());
+  rig.bus.servo(3).drop = 1;  // the first periodic reply after it is lost on the wire
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(rig.next_fresh());
+    EXPECT_TRUE(rig.chain.online()) << "exchange " << i;
+  }
+  EXPECT_EQ(0, rig.bus.servo(3).drop);  // the reply was dropped
+}
+
+// The same for a scan that finds every configured actuator where it should
+// be: it answered, so the silence before the scan is over. A servo silent
+// for most of the offline limit, then found by the scan, that misses the
+// first periodic reply after it is one lost reply, not a second of silence.
+TEST_F(Recovery, OneMissAfterAScanThatFoundEveryoneDoesNotTakeTheChainOffline) {
+  rig.bring_up();
+  rig.drain_in_flight();
+  rig.bus.unplug(3);
+  uint32_t t0 = rig.bus.now;
+  while (rig.bus.now - t0 < (PERSEUS_OFFLINE_SILENCE_MS - 50) * 1000u) ASSERT_TRUE(rig.next_fresh());
+  ASSERT_TRUE(rig.chain.online());
+  rig.bus.plug(3, 1000000);
+  ChainJobResult scan = rig.run_job(JOB_SCAN);
+  ASSERT_TRUE(scan.ok) << scan.message;
+  ASSERT_TRUE(rig.chain.online());
+  ASSERT_GE(rig.bus.now - t0, PERSEUS_OFFLINE_SILENCE_MS * 1000u) << "the scan is too short for this test";
   rig.bus.servo(3).drop = 1;  // the first periodic reply after it is lost on the wire
   for (int i = 0; i < 5; ++i) {
     ASSERT_TRUE(rig.next_fresh());

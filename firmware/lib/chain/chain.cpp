@@ -15,6 +15,7 @@ enum Op : uint8_t {
   OP_PING_CHECK,        // every actuator: ping, model must be an XH430-W210
   OP_WRITE,             // every actuator: write entry := value
   OP_WRITE_LENIENT,     // same, a missing reply is not an error (Status Return Level may be < 2)
+  OP_WRITE_SETTINGS,    // every actuator: write every entry of kSettings, in its order
   OP_READ_PRESENT,      // sync read of Present Position into the feedback
   OP_GOAL_FROM_PRESENT, // every actuator: Goal Position := what was just read
   OP_REBOOT,            // every actuator: Reboot, then give it time to start
@@ -38,6 +39,12 @@ enum : int32_t {
   V_MAX_LIMIT = -1003,
   V_WATCHDOG = -1004,
   V_BAUD_REG = -1005,
+  V_PWM_LIMIT = -1006,
+  V_CURRENT_LIMIT = -1007,
+  V_VELOCITY_LIMIT = -1008,
+  V_P_GAIN = -1009,
+  V_I_GAIN = -1010,
+  V_D_GAIN = -1011,
 };
 
 struct Step {
@@ -48,28 +55,56 @@ struct Step {
 
 using namespace dxl::xh430;
 
-// What bring-up writes, read back: a register that took the write but does
-// not hold the value (a refused EEPROM write answered ok, a servo swapped
+// Every control-table entry the firmware relies on, as bring-up writes it
+// (in this order: EEPROM with torque off, then RAM) and every read-back
+// compares it. A servo left with other values by another program (PWM Limit
+// 450, P gain 150, a Secondary ID that answers for another) is rewritten,
+// and one that does not keep them never reaches a run.
+struct Setting {
+  const dxl::Entry* entry;
+  int32_t value;
+};
+const Setting kSettings[] = {
+    {&RETURN_DELAY_TIME, V_RDT},
+    {&DRIVE_MODE, 0},                 // normal direction, velocity-based profile
+    {&OPERATING_MODE, 3},             // position control
+    {&SECONDARY_ID, 255},             // off: no alias that a second servo could answer to
+    {&HOMING_OFFSET, V_HOMING},
+    {&TEMPERATURE_LIMIT, 80},         // factory: the overheating shutdown protects the servo
+    {&PWM_LIMIT, V_PWM_LIMIT},        // the drive the stall check's threshold follows
+    {&CURRENT_LIMIT, V_CURRENT_LIMIT},
+    {&VELOCITY_LIMIT, V_VELOCITY_LIMIT},
+    {&MIN_POSITION_LIMIT, V_MIN_LIMIT},
+    {&MAX_POSITION_LIMIT, V_MAX_LIMIT},
+    {&SHUTDOWN, 52},                  // factory: overheating, electrical shock, overload switch torque off
+    {&POSITION_D_GAIN, V_D_GAIN},
+    {&POSITION_I_GAIN, V_I_GAIN},
+    {&POSITION_P_GAIN, V_P_GAIN},
+    {&FEEDFORWARD_2ND_GAIN, 0},
+    {&FEEDFORWARD_1ST_GAIN, 0},
+    {&GOAL_PWM, V_PWM_LIMIT},         // limits the PWM in position mode too (RAM: another program may have lowered it)
+    {&PROFILE_ACCELERATION, 0},       // no profile: the firmware's own trajectory
+    {&PROFILE_VELOCITY, 0},
+};
+const uint8_t kSettingCount = sizeof kSettings / sizeof kSettings[0];
+
+// Read back besides kSettings: a register that took the write but does not
+// hold the value (a refused EEPROM write answered ok, a servo swapped
 // meanwhile, a factory-new one) must never reach a run.
 struct Check {
   const dxl::Entry* entry;
   int32_t value;
 };
 enum : int32_t { CHECKS_BRINGUP = 0, CHECKS_TORQUE_ON = 1 };
-// after bring-up: torque off, Bus Watchdog armed
+// after bring-up: torque off, Bus Watchdog armed; Protocol Type is not
+// written (it answers Protocol 2.0 packets), only confirmed
 const Check kBringupChecks[] = {
-    {&RETURN_DELAY_TIME, V_RDT},   {&DRIVE_MODE, 0},        {&OPERATING_MODE, 3},
-    {&HOMING_OFFSET, V_HOMING},    {&MAX_POSITION_LIMIT, V_MAX_LIMIT}, {&MIN_POSITION_LIMIT, V_MIN_LIMIT},
-    {&TORQUE_ENABLE, 0},           {&STATUS_RETURN_LEVEL, 2}, {&BUS_WATCHDOG, V_WATCHDOG},
-    {&PROFILE_ACCELERATION, 0},    {&PROFILE_VELOCITY, 0},
+    {&PROTOCOL_TYPE, 2}, {&TORQUE_ENABLE, 0}, {&STATUS_RETURN_LEVEL, 2}, {&BUS_WATCHDOG, V_WATCHDOG},
 };
 // before torque on (every run): the same, the Bus Watchdog just disarmed;
 // Torque Enable is not checked (a run may start with torque on)
 const Check kTorqueOnChecks[] = {
-    {&RETURN_DELAY_TIME, V_RDT},   {&DRIVE_MODE, 0},        {&OPERATING_MODE, 3},
-    {&HOMING_OFFSET, V_HOMING},    {&MAX_POSITION_LIMIT, V_MAX_LIMIT}, {&MIN_POSITION_LIMIT, V_MIN_LIMIT},
-    {&STATUS_RETURN_LEVEL, 2},     {&BUS_WATCHDOG, 0},
-    {&PROFILE_ACCELERATION, 0},    {&PROFILE_VELOCITY, 0},
+    {&PROTOCOL_TYPE, 2}, {&STATUS_RETURN_LEVEL, 2}, {&BUS_WATCHDOG, 0},
 };
 // one Read per actuator covers every checked entry: Return Delay Time (9)
 // to Profile Velocity (112..115), 107 bytes
@@ -86,6 +121,14 @@ void checks_of(int32_t set, const Check** checks, uint8_t* n) {
   }
 }
 
+// The entry and (plan) value a step writes; item: within OP_WRITE_SETTINGS.
+const dxl::Entry* entry_of(const Step& s, uint8_t item) {
+  return s.op == OP_WRITE_SETTINGS ? kSettings[item < kSettingCount ? item : 0].entry : s.entry;
+}
+int32_t plan_value_of(const Step& s, uint8_t item) {
+  return s.op == OP_WRITE_SETTINGS ? kSettings[item < kSettingCount ? item : 0].value : s.value;
+}
+
 // Bring-up: everything a safe run needs, torque left off, all of it read back.
 const Step kBringup[] = {
     {OP_PING_CHECK, nullptr, 0},
@@ -93,14 +136,7 @@ const Step kBringup[] = {
     {OP_WRITE, &TORQUE_ENABLE, 0},
     {OP_MARK_TORQUE_OFF, nullptr, 0},
     {OP_WRITE, &BUS_WATCHDOG, 0},
-    {OP_WRITE, &RETURN_DELAY_TIME, V_RDT},
-    {OP_WRITE, &OPERATING_MODE, 3},
-    {OP_WRITE, &DRIVE_MODE, 0},
-    {OP_WRITE, &HOMING_OFFSET, V_HOMING},
-    {OP_WRITE, &MIN_POSITION_LIMIT, V_MIN_LIMIT},
-    {OP_WRITE, &MAX_POSITION_LIMIT, V_MAX_LIMIT},
-    {OP_WRITE, &PROFILE_ACCELERATION, 0},
-    {OP_WRITE, &PROFILE_VELOCITY, 0},
+    {OP_WRITE_SETTINGS, nullptr, 0},
     {OP_WRITE, &BUS_WATCHDOG, V_WATCHDOG},
     {OP_VERIFY, nullptr, CHECKS_BRINGUP},
     {OP_READ_PRESENT, nullptr, 0},
@@ -236,6 +272,12 @@ void chain_default_config(ChainConfig* c) {
   }
   c->min_count[PERSEUS_GRIPPER_CHANNEL] = PERSEUS_GRIPPER_MIN_COUNT;
   c->max_count[PERSEUS_GRIPPER_CHANNEL] = PERSEUS_GRIPPER_MAX_COUNT;
+  c->pwm_limit = PERSEUS_PWM_LIMIT;
+  c->current_limit = PERSEUS_CURRENT_LIMIT;
+  c->velocity_limit = PERSEUS_VELOCITY_LIMIT;
+  c->position_p_gain = PERSEUS_POSITION_P_GAIN;
+  c->position_i_gain = 0;   // factory: position mode with P only
+  c->position_d_gain = 0;
 }
 
 Chain::Chain(dxl::Master& master, dxl::Port& port)
@@ -253,6 +295,7 @@ Chain::Chain(dxl::Master& master, dxl::Port& port)
       job_arg_(0),
       job_id_(0),
       step_(0),
+      item_(0),
       sub_(0),
       in_flight_(false),
       retries_(0),
@@ -518,6 +561,7 @@ bool Chain::start_job(ChainJobKind kind, uint32_t arg, uint8_t id) {
   job_id_ = id;
   step_ = 0;
   sub_ = 0;
+  item_ = 0;
   in_flight_ = false;
   retries_ = 0;
   waiting_ = false;
@@ -619,6 +663,7 @@ bool Chain::job_step_start(uint32_t now_us) {
       plan_ = JOB_BRINGUP;
       step_ = 0;
       sub_ = 0;
+      item_ = 0;
       retries_ = 0;
       return true;
     case OP_READ_PRESENT:
@@ -663,8 +708,11 @@ bool Chain::job_step_start(uint32_t now_us) {
   }
   // per-actuator transaction
   if (sub_ >= count) {
-    ++step_;
     sub_ = 0;
+    // the settings one entry at a time, each to every actuator
+    if (s.op == OP_WRITE_SETTINGS && ++item_ < kSettingCount) return true;
+    item_ = 0;
+    ++step_;
     return true;
   }
   uint8_t ch = sub_;
@@ -689,7 +737,8 @@ bool Chain::job_step_start(uint32_t now_us) {
       break;
     case OP_WRITE:
     case OP_WRITE_LENIENT:
-      started = master_.start_write(id, *s.entry, value_for(ch, s.value));
+    case OP_WRITE_SETTINGS:
+      started = master_.start_write(id, *entry_of(s, item_), value_for(ch, plan_value_of(s, item_)));
       break;
     default:
       job_finish(false, 0, "bad plan");
@@ -697,8 +746,13 @@ bool Chain::job_step_start(uint32_t now_us) {
   }
   touched_ = true;
   if (!started) {
-    char text[48];
-    TextBuf(text, sizeof text).add("could not send to ID ").add_u32(id);
+    char text[80];
+    TextBuf t(text, sizeof text);
+    t.add("could not send to ID ").add_u32(id);
+    // a value the entry cannot hold (a configuration out of range) says which
+    if (master_.last_error() == dxl::ERR_VALUE_RANGE && entry_of(s, item_))
+      t.add(": ").add(entry_of(s, item_)->name).add(" := ").add_i32(value_for(ch, plan_value_of(s, item_)))
+          .add(" does not fit");
     job_finish(false, id, text);
     return false;
   }
@@ -785,9 +839,13 @@ void Chain::job_step_done(uint32_t now_us) {
     if (s.op == OP_PING_CHECK) {
       t.add(reply_problem(r)).add(" at ").add_u32(port_.baud()).add(" baud");
     } else if (r.status == dxl::REPLY_SERVO_ERROR) {
-      t.add("refused ").add(s.entry ? s.entry->name : "the instruction").add(" (result ").add_u32(r.error & 0x7F).add(")");
+      const dxl::Entry* e = entry_of(s, item_);
+      t.add("refused ").add(e ? e->name : "the instruction");
+      if (e) t.add(" := ").add_i32(value_for(ch, plan_value_of(s, item_)));
+      t.add(" (result ").add_u32(r.error & 0x7F).add(")");
     } else {
-      t.add(reply_problem(r)).add(" to ").add(s.entry ? s.entry->name : "the instruction");
+      const dxl::Entry* e = entry_of(s, item_);
+      t.add(reply_problem(r)).add(" to ").add(e ? e->name : "the instruction");
     }
     job_finish(false, id, text);
     return;
@@ -821,6 +879,12 @@ int32_t Chain::value_for(uint8_t ch, int32_t v) const {
     case V_MAX_LIMIT: return to_bus(ch, cfg_.max_count[ch]);
     case V_WATCHDOG: return cfg_.bus_watchdog_20ms;
     case V_BAUD_REG: return dxl::baud_register(job_arg_);
+    case V_PWM_LIMIT: return cfg_.pwm_limit;
+    case V_CURRENT_LIMIT: return cfg_.current_limit;
+    case V_VELOCITY_LIMIT: return static_cast<int32_t>(cfg_.velocity_limit);
+    case V_P_GAIN: return cfg_.position_p_gain;
+    case V_I_GAIN: return cfg_.position_i_gain;
+    case V_D_GAIN: return cfg_.position_d_gain;
     default: return v;
   }
 }
@@ -838,19 +902,25 @@ bool Chain::verify(uint8_t ch, int32_t set, const dxl::Reply& r) {
     job_finish(false, id, text);
     return false;
   }
-  for (uint8_t k = 0; k < n; ++k) {
-    const dxl::Entry& e = *checks[k].entry;
-    int32_t want = value_for(ch, checks[k].value);
-    int32_t got = r.value_in_block(e, kVerifyFirst);
-    if (got == want) continue;
-    char text[96];
-    TextBuf(text, sizeof text).add("ID ").add_u32(id).add(" (").add(channel_name(ch)).add("): ").add(e.name)
-        .add(" reads ").add_i32(got).add(", expected ").add_i32(want);
-    online_ = false;  // not the configuration bring-up wrote: swapped, reset, or changed by hand
-    job_finish(false, id, text);
-    return false;
-  }
+  for (uint8_t k = 0; k < kSettingCount; ++k)
+    if (!verify_one(ch, *kSettings[k].entry, value_for(ch, kSettings[k].value), r)) return false;
+  for (uint8_t k = 0; k < n; ++k)
+    if (!verify_one(ch, *checks[k].entry, value_for(ch, checks[k].value), r)) return false;
   return true;
+}
+
+// One entry of a read-back block against what it must hold; ends the job
+// naming the actuator, the entry, its address and both values if it differs.
+bool Chain::verify_one(uint8_t ch, const dxl::Entry& e, int32_t want, const dxl::Reply& r) {
+  int32_t got = r.value_in_block(e, kVerifyFirst);
+  if (got == want) return true;
+  uint8_t id = cfg_.ids[ch];
+  char text[96];
+  TextBuf(text, sizeof text).add("ID ").add_u32(id).add(" (").add(channel_name(ch)).add("): ").add(e.name)
+      .add(" (address ").add_u32(e.address).add(") reads ").add_i32(got).add(", expected ").add_i32(want);
+  online_ = false;  // not the configuration bring-up wrote: swapped, reset, or changed by hand
+  job_finish(false, id, text);
+  return false;
 }
 
 // Every configured actuator among the scan's hits, at the chain's rate and model.

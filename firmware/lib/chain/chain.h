@@ -21,6 +21,14 @@ struct ChainConfig {
   uint8_t bus_watchdog_20ms;    // 0 = off
   uint16_t min_count[PERSEUS_CHANNELS];  // file counts: the EEPROM position limits
   uint16_t max_count[PERSEUS_CHANNELS];
+  // The drive, written to every actuator and read back (the stall check's
+  // threshold follows the same numbers: MotionSettings::drive_*)
+  uint16_t pwm_limit;           // PWM Limit and Goal PWM (885 = 100 %)
+  uint16_t current_limit;       // Current Limit, 2.69 mA units
+  uint32_t velocity_limit;      // Velocity Limit, 0.229 rev/min
+  uint16_t position_p_gain;
+  uint16_t position_i_gain;
+  uint16_t position_d_gain;
 };
 void chain_default_config(ChainConfig* c);
 
@@ -47,6 +55,11 @@ struct ChainJobResult {
 #define PERSEUS_SCAN_MAX_ID 8
 #endif
 #define PERSEUS_SCAN_SLOTS 16
+// Velocity Limit written at bring-up (XH430-W210 factory, 82 rev/min): above
+// the fastest trajectory (PERSEUS_MAX_VELOCITY_CPS, 35 rev/min)
+#ifndef PERSEUS_VELOCITY_LIMIT
+#define PERSEUS_VELOCITY_LIMIT 360
+#endif
 #define PERSEUS_JOB_RETRIES 2   // a job transaction is sent at most 3 times
 #define PERSEUS_BOOT_PING_TRIES 12   // bring-up: first ping retried ...
 #define PERSEUS_BOOT_PING_WAIT_MS 100  // ... this far apart (actuators still booting)
@@ -130,6 +143,7 @@ class Chain {
   uint16_t first_ping_step() const;
   int32_t value_for(uint8_t ch, int32_t plan_value) const;
   bool verify(uint8_t ch, int32_t check_set, const dxl::Reply& r);
+  bool verify_one(uint8_t ch, const dxl::Entry& e, int32_t want, const dxl::Reply& r);
   bool scan_found_all() const;
   void job_finish(bool ok, uint8_t id, const char* text);
   void fill_feedback(ChainFeedback* fb);
@@ -172,6 +186,7 @@ class Chain {
   uint32_t job_arg_;
   uint8_t job_id_;
   uint16_t step_;              // index into the job's plan
+  uint8_t item_;               // setting within an OP_WRITE_SETTINGS step
   uint8_t sub_;                // actuator (or ID / baud index) within the step
   bool in_flight_;
   uint8_t retries_;            // of the current transaction
