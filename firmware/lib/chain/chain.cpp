@@ -96,15 +96,14 @@ struct Check {
   int32_t value;
 };
 enum : int32_t { CHECKS_BRINGUP = 0, CHECKS_TORQUE_ON = 1 };
-// after bring-up: torque off, Bus Watchdog armed; Protocol Type is not
-// written (it answers Protocol 2.0 packets), only confirmed
+// after bring-up: torque off, Bus Watchdog armed
 const Check kBringupChecks[] = {
-    {&PROTOCOL_TYPE, 2}, {&TORQUE_ENABLE, 0}, {&STATUS_RETURN_LEVEL, 2}, {&BUS_WATCHDOG, V_WATCHDOG},
+    {&TORQUE_ENABLE, 0}, {&STATUS_RETURN_LEVEL, 2}, {&BUS_WATCHDOG, V_WATCHDOG},
 };
 // before torque on (every run): the same, the Bus Watchdog just disarmed;
 // Torque Enable is not checked (a run may start with torque on)
 const Check kTorqueOnChecks[] = {
-    {&PROTOCOL_TYPE, 2}, {&STATUS_RETURN_LEVEL, 2}, {&BUS_WATCHDOG, 0},
+    {&STATUS_RETURN_LEVEL, 2}, {&BUS_WATCHDOG, 0},
 };
 // one Read per actuator covers every checked entry: Return Delay Time (9)
 // to Profile Velocity (112..115), 107 bytes

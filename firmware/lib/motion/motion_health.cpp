@@ -121,12 +121,14 @@ int32_t StallWatch::threshold(const MotionSettings& s) {
 uint8_t StallWatch::update(uint32_t now_us, const ChainFeedback& fb, const uint16_t reference[PERSEUS_CHANNELS],
                            const MotionSettings& s, int32_t* current_ma) {
   *current_ma = 0;
-  const int32_t limit = threshold(s);
+  int32_t limit = -1;  // worked out once a joint is far enough behind (rarely: not every cycle)
   PERSEUS_UNROLL_JOINTS
   for (uint8_t i = 0; i < PERSEUS_JOINTS; i++) {
     if (!fb.read_ok[i]) continue;  // says nothing either way
     int32_t current = fb.current[i] < 0 ? -(int32_t)fb.current[i] : fb.current[i];
-    bool pushing = current >= limit && distance(fb.present[i], reference[i]) >= s.stall_error;
+    bool pushing = distance(fb.present[i], reference[i]) >= s.stall_error;
+    if (pushing && limit < 0) limit = threshold(s);
+    pushing = pushing && current >= limit;
     if (!pushing) {
       pushing_[i] = false;
       continue;
