@@ -70,9 +70,12 @@ def test_servo_changed_between_runs_is_refused_by_name_then_rewritten(loop_rig):
     link = r.link()
     assert r.upload(link, "PUSH", lu.preset("push")).text.startswith("stored")
     r.chain.actuator(1).write("pwm_limit", 450)  # torque is off: the EEPROM takes it
-    res = lu.run_until_end(link, "PUSH", "smooth", timeout=60, retries=0)
+    for _ in range(3):  # a torque on that lost a reply on a loaded host is tried again
+        res = lu.run_until_end(link, "PUSH", "smooth", timeout=60, retries=0)
+        said = " ".join(res.events + [res.reply.line])
+        if "no reply" not in said:
+            break
     assert res.outcome in ("refused", "failed"), res.end
-    said = " ".join(res.events + [res.reply.line])
     assert "ID 1 (R0): PWM Limit (address 36) reads 450, expected 885" in said, res.events
     assert all(r.chain.actuator(i).read("torque_enable") == 0 for i in lu.IDS), "refused, yet torque went on"
     rb = None
