@@ -403,6 +403,11 @@ void App::apply_settings() {
   ms.step_timeout_ms = settings_.step_timeout_ms;
   ms.tracking_limit = settings_.tracking_limit;
   ms.max_missed = settings_.max_missed_replies;
+  // the stall threshold follows what the chain writes (a blocked servo draws
+  // what its PWM and current limits and P gain let it)
+  ms.drive_pwm_limit = cc.pwm_limit;
+  ms.drive_current_limit = cc.current_limit;
+  ms.drive_p_gain = cc.position_p_gain;
   const char* reason = nullptr;
   if (!executor_.configure(ms, &reason)) {
     TextBuf note(setup_note_ + strlen(setup_note_), sizeof setup_note_ - strlen(setup_note_));
