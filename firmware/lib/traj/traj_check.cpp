@@ -21,6 +21,75 @@ int32_t round_pos(float v) {
   return (int32_t)(v + 0.5f);
 }
 
+// The same in double (the peaks): v + 0.5 truncated, as the host's checker does.
+int32_t round_pos_d(double v) {
+  if (!(v < 2.0e9)) return 2000000000;
+  return (int32_t)(v + 0.5);
+}
+
+// The checks' own PCHIP, in IEEE double and in the order of operations that
+// docs/trajectory-format.md ("Checks") spells out, so that the host's checker
+// gets the same peaks to the last bit and both judge a peak that sits on a
+// limit alike. (The executor's float curve, traj_interp, is within a
+// thousandth of a count of it.)
+// The tangent at b (counts/ms): the doc's weighted harmonic mean as an exact
+// ratio of 64-bit integers, one division.
+double check_tangent(const Waypoint* a, const Waypoint& b, const Waypoint* c, uint8_t ch) {
+  if (a == nullptr || c == nullptr) return 0.0;
+  const int64_t h0 = (int64_t)b.t_ms - (int64_t)a->t_ms;
+  const int64_t h1 = (int64_t)c->t_ms - (int64_t)b.t_ms;
+  const int64_t d0 = (int64_t)b.goal[ch] - (int64_t)a->goal[ch];
+  const int64_t d1 = (int64_t)c->goal[ch] - (int64_t)b.goal[ch];
+  if (h0 <= 0 || h1 <= 0) return 0.0;
+  if (d0 == 0 || d1 == 0 || (d0 > 0) != (d1 > 0)) return 0.0;  // extremum or flat
+  const int64_t w1 = 2 * h1 + h0;
+  const int64_t w2 = h1 + 2 * h0;
+  return (double)((w1 + w2) * d0 * d1) / (double)(w1 * d1 * h0 + w2 * d0 * h1);
+}
+
+// C(s) = C_k + c1 s + c2 s^2 + c3 s^3 of channel ch on the window's segment (w[2] not null).
+struct CheckCubic {
+  double base, c1, c2, c3;
+};
+
+CheckCubic check_cubic(const TrajWindow& w, uint8_t ch) {
+  const Waypoint& p = *w.w[1];
+  const Waypoint& q = *w.w[2];
+  const double h = (double)((int64_t)q.t_ms - (int64_t)p.t_ms);
+  const double d = (double)((int32_t)q.goal[ch] - (int32_t)p.goal[ch]);
+  const double a = h * check_tangent(w.w[0], p, &q, ch);
+  const double b = h * check_tangent(&p, q, w.w[3], ch);
+  CheckCubic k;
+  k.base = (double)p.goal[ch];
+  k.c1 = a;
+  k.c2 = 3.0 * d - 2.0 * a - b;
+  k.c3 = -2.0 * d + a + b;
+  return k;
+}
+
+double abs_d(double v) { return v < 0 ? -v : v; }
+
+// Peak |C'| (counts/s) and |C''| (counts/s^2) of cubic k on a segment h_ms long.
+void check_peaks(const CheckCubic& k, uint32_t h_ms, double* speed, double* accel) {
+  const double h = (double)h_ms;
+  // dC/ds = c1 + 2 c2 s + 3 c3 s^2: largest at s = 0, s = 1 or its vertex
+  double peak = abs_d(k.c1);
+  const double at1 = abs_d(k.c1 + 2.0 * k.c2 + 3.0 * k.c3);
+  if (at1 > peak) peak = at1;
+  if (k.c3 != 0.0) {
+    const double sv = -k.c2 / (3.0 * k.c3);
+    if (sv > 0.0 && sv < 1.0) {
+      const double v = abs_d(k.c1 + sv * (2.0 * k.c2 + 3.0 * k.c3 * sv));
+      if (v > peak) peak = v;
+    }
+  }
+  *speed = peak * 1000.0 / h;
+  // d2C/ds2 = 2 c2 + 6 c3 s: largest at an end
+  const double b0 = abs_d(2.0 * k.c2);
+  const double b1 = abs_d(2.0 * k.c2 + 6.0 * k.c3);
+  *accel = (b0 > b1 ? b0 : b1) * 1000000.0 / (h * h);
+}
+
 // Appends a sub-segment instant: "5" or "5+0.375".
 void append_instant(TextBuf* t, uint16_t waypoint, uint8_t sample, uint8_t samples) {
   t->add_u32(waypoint);
@@ -33,12 +102,27 @@ void append_instant(TextBuf* t, uint16_t waypoint, uint8_t sample, uint8_t sampl
   for (uint8_t i = 0; i < n; ++i) t->add_char(d[i]);
 }
 
-// Appends an angle: whole degrees when whole, else one decimal; joints signed.
-void append_deg(TextBuf* t, float deg, bool sign) {
-  if (sign && deg > 0.0f) t->add_char('+');
-  const float whole = (float)(int32_t)(deg < 0 ? deg - 0.5f : deg + 0.5f);
-  const float diff = deg - whole;
-  t->add_fixed(deg, (diff < 0.05f && diff > -0.05f) ? 0 : 1);
+// Appends the angle of a count (joints: signed, from 2048; gripper: from 1) in
+// tenths of a degree rounded half away from zero, in integers (the host says
+// the same): "+90", "-12.5"; the tenth only when it is not 0.
+void append_deg(TextBuf* t, int32_t count, bool joint) {
+  const int32_t num = (count - (joint ? PERSEUS_JOINT_ZERO_COUNT : 1)) * 3600;
+  const int32_t mag = ((num < 0 ? -num : num) + PERSEUS_COUNTS_PER_REV / 2) / PERSEUS_COUNTS_PER_REV;
+  if (num < 0 && mag != 0) t->add_char('-');
+  else if (joint && mag != 0) t->add_char('+');
+  t->add_u32((uint32_t)(mag / 10));
+  if (mag % 10 != 0) {
+    t->add_char('.');
+    t->add_char((char)('0' + mag % 10));
+  }
+}
+
+// Appends a distance in um as mm with one decimal, rounded half up, in integers.
+void append_mm(TextBuf* t, int32_t um) {
+  const uint32_t tenths = ((uint32_t)(um < 0 ? 0 : um) + 50u) / 100u;
+  t->add_u32(tenths / 10u);
+  t->add_char('.');
+  t->add_char((char)('0' + tenths % 10u));
 }
 
 }  // namespace
@@ -169,28 +253,37 @@ void TrajChecker::check_waypoint(uint16_t k, const Waypoint& w) {
 
 void TrajChecker::check_segment(uint16_t k, const TrajWindow& w) {
   const bool last = w.w[2] == nullptr;
-  if (!last) {
-    for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
-      const int32_t step = (int32_t)w.w[2]->goal[ch] - (int32_t)w.w[1]->goal[ch];
-      if (step > kMaxStep || step < -kMaxStep) add(TV_WRAP, ch, k, step, kMaxStep);
-      float vel, acc;
-      traj_window_peaks(w, ch, &vel, &acc);
-      if (vel > (float)limits_->max_velocity_cps) add(TV_SPEED, ch, k, round_pos(vel), (int32_t)limits_->max_velocity_cps);
-      if (acc > (float)limits_->max_accel_cps2) add(TV_ACCEL, ch, k, round_pos(acc), (int32_t)limits_->max_accel_cps2);
+  CheckCubic cubic[PERSEUS_CHANNELS];
+  for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
+    if (last) {
+      cubic[ch].base = (double)w.w[1]->goal[ch];
+      cubic[ch].c1 = cubic[ch].c2 = cubic[ch].c3 = 0.0;
+      continue;
+    }
+    cubic[ch] = check_cubic(w, ch);
+    const int32_t step = (int32_t)w.w[2]->goal[ch] - (int32_t)w.w[1]->goal[ch];
+    if (step > kMaxStep || step < -kMaxStep) add(TV_WRAP, ch, k, step, kMaxStep);
+    if (w.w[2]->t_ms <= w.w[1]->t_ms) continue;  // not from the parser: no curve to judge
+    double speed, accel;
+    check_peaks(cubic[ch], w.w[2]->t_ms - w.w[1]->t_ms, &speed, &accel);
+    if (speed > (double)limits_->max_velocity_cps) {
+      add(TV_SPEED, ch, k, round_pos_d(speed), (int32_t)limits_->max_velocity_cps);
+    }
+    if (accel > (double)limits_->max_accel_cps2) {
+      add(TV_ACCEL, ch, k, round_pos_d(accel), (int32_t)limits_->max_accel_cps2);
     }
   }
   // Poses: the waypoint itself, then the instants inside the segment.
-  float cubic[PERSEUS_JOINTS][4];
-  for (uint8_t j = 0; j < PERSEUS_JOINTS; ++j) traj_window_cubic(w, j, cubic[j]);
   const uint8_t samples = last ? 1 : (limits_->collision_samples ? limits_->collision_samples : 1);
   bool hit[3] = {false, false, false};
   float min_gap = 1.0e9f;
   uint8_t gap_sample = 0;
   for (uint8_t i = 0; i < samples; ++i) {
-    const float s = (float)i / (float)samples;
+    const double s = (double)i / (double)samples;
     float counts[PERSEUS_JOINTS];
     for (uint8_t j = 0; j < PERSEUS_JOINTS; ++j) {
-      counts[j] = cubic[j][0] + s * (cubic[j][1] + s * (cubic[j][2] + s * cubic[j][3]));
+      const CheckCubic& q = cubic[j];
+      counts[j] = (float)(q.base + s * (q.c1 + s * (q.c2 + s * q.c3)));
     }
     check_pose(counts, k, i, hit, &min_gap, &gap_sample);
   }
@@ -271,7 +364,7 @@ size_t traj_describe(const TrajViolation& v, char* buf, size_t cap) {
       t.add(" at ");
       t.add_i32(v.value);
       t.add(" beyond ");
-      append_deg(&t, grip ? traj_gripper_deg(v.limit) : traj_joint_deg(v.limit), !grip);
+      append_deg(&t, v.limit, !grip);
       t.add(below ? " deg (min " : " deg (max ");
       t.add_i32(v.limit);
       t.add(below ? "), CW" : "), CCW");
@@ -313,9 +406,9 @@ size_t traj_describe(const TrajViolation& v, char* buf, size_t cap) {
       t.add("waypoint ");
       append_instant(&t, v.waypoint, v.sample, v.samples);
       t.add(": links L0 and L2 are ");
-      t.add_fixed((float)v.value / 1000.0f, 1);
+      append_mm(&t, v.value);
       t.add(" mm apart (min ");
-      t.add_fixed((float)v.limit / 1000.0f, 1);
+      append_mm(&t, v.limit);
       t.add(" mm)");
       break;
     default:
