@@ -130,7 +130,8 @@ class Violation:
         return s
 
     def __str__(self):
-        return f"{self.check}: {self.where()}: {self.message}"
+        """The check's name, the device's words, and the line: 'speed: waypoint 0-1: R0 ... (line 7)'."""
+        return f"{self.check}: {self.message}" + (f" (line {self.line})" if self.line is not None else "")
 
     def to_dict(self):
         """Plain dict for --json."""
@@ -139,73 +140,183 @@ class Violation:
         return d
 
 
+class Violations(list):
+    """check()'s result: the violations, in the order of docs/trajectory-format.md
+    ("Order and count"), which is the device's; `warnings` holds what only the
+    host's finer sampling found (not violations: the device does not see them)."""
+    warnings = ()
+
+
 def check(traj: Trajectory, limits: Optional[Limits] = None):
-    """Every violation of the format's rules in traj (empty list: safe)."""
+    """Every violation of the format's rules in traj (empty: safe), in the
+    device's order and with the device's count and words."""
     lim = limits or Limits()
     out = []
-    if lim.ids is not None and tuple(traj.ids) != tuple(lim.ids):
-        out.append(Violation("ids", f"actuator IDs {list(traj.ids)} are not the configured "
-                                    f"{list(lim.ids)}"))
+    if lim.ids is not None:
+        for ch, (mine, want) in enumerate(zip(traj.ids, lim.ids)):
+            if mine != want:
+                out.append(Violation("ids", f"actuators: {DEVICE_NAMES[ch]} is ID {mine} in the file, "
+                                            f"the device's is ID {want}",
+                                     channel=CHANNELS[ch], value=mine, limit=want))
     out += _check_values(traj)
     out += _check_dynamics(traj, lim)
     out += _check_geometry(traj, lim)
-    return out
+    out.sort(key=_order)
+    res = Violations(out)
+    res.warnings = _sampled_warnings(traj, lim, out)
+    return res
+
+
+# the device's channel names in its words (traj_check.cpp)
+DEVICE_NAMES = ("R0", "R1", "R2", "gripper")
+_SEGMENT_KIND = {"wrap": 0, "speed": 1, "accel": 2}
+
+
+def _order(v):
+    """Sort key of the format's one order: waypoint by waypoint; at each the
+    IDs (waypoint 0), the values per channel, the segment's wrap, speed and
+    acceleration per channel, the collisions per link, the clearance."""
+    if v.check == "ids":
+        return (0, 0, CHANNELS.index(v.channel), 0)
+    if v.check in _SEGMENT_KIND:
+        return (v.waypoint, 2, CHANNELS.index(v.channel), _SEGMENT_KIND[v.check])
+    if v.check == "collision":
+        return (v.waypoint, 3, kinematics.LINKS.index(v.link), 0)
+    if v.check == "clearance":
+        return (v.waypoint, 4, 0, 0)
+    return (v.waypoint, 1, CHANNELS.index(v.channel), 0)
+
+
+def _deg_text(count, joint):
+    """A count's angle as the device words it: tenths of a degree rounded half
+    away from zero, joints signed ("+90", "-12.5", "0")."""
+    num = (count - (units.JOINT_ZERO if joint else 1)) * 3600
+    mag = (abs(num) + 2048) // 4096
+    sign = "-" if num < 0 and mag else ("+" if joint and mag else "")
+    return f"{sign}{mag // 10}" + (f".{mag % 10}" if mag % 10 else "")
+
+
+def _limit_text(x):
+    """A limit as the device prints it (an integer)."""
+    return str(int(x)) if float(x).is_integer() else f"{x}"
 
 
 def _check_values(traj):
-    """Per-waypoint count ranges and the wrap rule."""
+    """Per waypoint and channel, one violation when the count is outside the
+    channel's range (joints 1024..3072, gripper 1..1025, never above 4095);
+    per segment and channel, the wrap rule."""
     out = []
     for k, row in enumerate(traj.counts):
         line = traj.line_of(k)
         for ch, c in enumerate(row):
-            name = CHANNELS[ch]
-            if not 0 <= c <= 4095:
-                out.append(Violation("range", f"{name} count {c} outside 0..4095",
-                                     k, line=line, channel=name, value=c,
-                                     direction="CW" if c < 0 else "CCW"))
-            if ch == units.GRIPPER:
-                lo, hi, kind, what = units.GRIPPER_MIN, units.GRIPPER_MAX, "gripper", "gripper range"
-            else:
-                lo, hi, kind, what = units.JOINT_MIN, units.JOINT_MAX, "joint_limit", "joint limit"
-            if c < lo or c > hi:
-                deg = units.count_to_deg(ch, c)
-                lim_c, cmp_, dirn = (lo, "below", "CW") if c < lo else (hi, "above", "CCW")
-                out.append(Violation(kind, f"{name} count {c} ({deg:.1f} deg) {cmp_} the {what} "
-                                           f"{lim_c} ({units.count_to_deg(ch, lim_c):.0f} deg), "
-                                           f"direction {dirn}",
-                                     k, line=line, channel=name, direction=dirn,
-                                     t_ms=traj.t_ms[k], value=c, limit=lim_c))
+            grip = ch == units.GRIPPER
+            lo, hi = (units.GRIPPER_MIN, units.GRIPPER_MAX) if grip else (units.JOINT_MIN, units.JOINT_MAX)
+            hi = min(hi, 4095)
+            if lo <= c <= hi:
+                continue
+            below = c < lo
+            lim_c = lo if below else hi
+            kind = "range" if not 0 <= c <= 4095 else ("gripper" if grip else "joint_limit")
+            dirn = "CW" if below else "CCW"
+            out.append(Violation(kind, f"waypoint {k}: {DEVICE_NAMES[ch]} at {c} beyond "
+                                       f"{_deg_text(lim_c, not grip)} deg ({'min' if below else 'max'} "
+                                       f"{lim_c}), {dirn}",
+                                 k, line=line, channel=CHANNELS[ch], direction=dirn,
+                                 t_ms=traj.t_ms[k], value=c, limit=lim_c))
     for k in range(traj.n - 1):
         for ch in range(4):
             step = traj.counts[k + 1][ch] - traj.counts[k][ch]
             if abs(step) > 2048:
-                out.append(Violation("wrap", f"{CHANNELS[ch]} steps {step:+d} counts to the next "
-                                             "waypoint (more than 2048: the goal would wrap "
-                                             "across 0/4095)",
+                out.append(Violation("wrap", f"waypoint {k}: {DEVICE_NAMES[ch]} steps {step} counts to "
+                                             "the next (more than 2048: wraps across 0/4095)",
                                      k, segment=True, line=traj.line_of(k),
                                      channel=CHANNELS[ch], value=step, limit=2048))
     return out
 
 
-def _check_dynamics(traj, lim):
-    """Peak speed and acceleration of the interpolated motion per segment."""
+def _exact(x):
+    """An integer time or count as a Python int (exact arithmetic), else the float."""
+    return int(x) if float(x).is_integer() else float(x)
+
+
+def check_tangent(t, c, k):
+    """The PCHIP tangent at waypoint k (counts/ms) as the format's checks
+    compute it: the weighted harmonic mean as an exact ratio of integers,
+    then one IEEE double division (traj_check.cpp does the same)."""
+    if k == 0 or k + 1 >= len(t):
+        return 0.0
+    h0, h1 = t[k] - t[k - 1], t[k + 1] - t[k]
+    d0, d1 = c[k] - c[k - 1], c[k + 1] - c[k]
+    if h0 <= 0 or h1 <= 0 or d0 == 0 or d1 == 0 or (d0 > 0) != (d1 > 0):
+        return 0.0
+    w1, w2 = 2 * h1 + h0, h1 + 2 * h0
+    return float((w1 + w2) * d0 * d1) / float(w1 * d1 * h0 + w2 * d0 * h1)
+
+
+def check_cubics(traj):
+    """Per segment and channel, (base, c1, c2, c3) of C(s) = base + c1 s + c2 s^2
+    + c3 s^3, in double, in the format's order of operations (the device's)."""
+    t = [_exact(x) for x in traj.t_ms]
     out = []
-    t = traj.times_s()
-    for ch in range(4):
-        c = traj.channel(ch)
-        speed, acc, t_peak = timing.segment_peaks(t, c)
-        name = CHANNELS[ch]
-        for k in np.nonzero(speed > lim.max_speed + 1e-9)[0]:
-            out.append(Violation("speed", f"{name} reaches {speed[k]:.0f} counts/s, above "
-                                          f"{lim.max_speed:.0f} counts/s",
-                                 int(k), segment=True, line=traj.line_of(int(k)),
-                                 channel=name, t_ms=float(t_peak[k] * 1000),
-                                 value=float(speed[k]), limit=lim.max_speed))
-        for k in np.nonzero(acc > lim.max_accel + 1e-9)[0]:
-            out.append(Violation("accel", f"{name} reaches {acc[k]:.0f} counts/s^2, above "
-                                          f"{lim.max_accel:.0f} counts/s^2",
-                                 int(k), segment=True, line=traj.line_of(int(k)),
-                                 channel=name, value=float(acc[k]), limit=lim.max_accel))
+    for k in range(traj.n - 1):
+        row = []
+        for ch in range(4):
+            c = [row_[ch] for row_ in traj.counts]
+            h = float(t[k + 1] - t[k])
+            d = float(c[k + 1] - c[k])
+            a = h * check_tangent(t, c, k)
+            b = h * check_tangent(t, c, k + 1)
+            row.append((float(c[k]), a, 3.0 * d - 2.0 * a - b, -2.0 * d + a + b))
+        out.append(row)
+    return out
+
+
+def check_peaks(cubic, h_ms):
+    """(peak |C'| counts/s, its s, peak |C''| counts/s^2) of one segment's cubic,
+    bit for bit as traj_check.cpp computes them."""
+    _, c1, c2, c3 = cubic
+    h = float(h_ms)
+    peak, at = abs(c1), 0.0
+    v1 = abs(c1 + 2.0 * c2 + 3.0 * c3)
+    if v1 > peak:
+        peak, at = v1, 1.0
+    if c3 != 0.0:
+        sv = -c2 / (3.0 * c3)
+        if 0.0 < sv < 1.0:
+            v = abs(c1 + sv * (2.0 * c2 + 3.0 * c3 * sv))
+            if v > peak:
+                peak, at = v, sv
+    b0, b1 = abs(2.0 * c2), abs(2.0 * c2 + 6.0 * c3)
+    return peak * 1000.0 / h, at, (b0 if b0 > b1 else b1) * 1000000.0 / (h * h)
+
+
+def _round_value(v):
+    """The device's whole-number value of a peak: v + 0.5 truncated, saturating."""
+    return int(v + 0.5) if v < 2.0e9 else 2000000000
+
+
+def _check_dynamics(traj, lim):
+    """Peak speed and acceleration of the interpolated motion per segment and channel."""
+    out = []
+    for k, row in enumerate(check_cubics(traj)):
+        h = traj.t_ms[k + 1] - traj.t_ms[k]
+        if h <= 0:
+            continue
+        for ch, cubic in enumerate(row):
+            speed, s_peak, acc = check_peaks(cubic, h)
+            name = DEVICE_NAMES[ch]
+            where = f"waypoint {k}-{k + 1}: {name}"
+            if speed > float(lim.max_speed):
+                out.append(Violation("speed", f"{where} speed peaks at {_round_value(speed)} counts/s "
+                                              f"(max {_limit_text(lim.max_speed)})",
+                                     k, segment=True, line=traj.line_of(k), channel=CHANNELS[ch],
+                                     t_ms=float(traj.t_ms[k] + s_peak * h), value=speed,
+                                     limit=lim.max_speed))
+            if acc > float(lim.max_accel):
+                out.append(Violation("accel", f"{where} acceleration peaks at {_round_value(acc)} "
+                                              f"counts/s^2 (max {_limit_text(lim.max_accel)})",
+                                     k, segment=True, line=traj.line_of(k), channel=CHANNELS[ch],
+                                     value=acc, limit=lim.max_accel))
     return out
 
 
@@ -231,46 +342,106 @@ def sample_times_ms(traj, lim=None):
     return np.concatenate(times), np.concatenate(seg), np.concatenate(wp)
 
 
+def _instant_text(k, i, samples):
+    """'5' at a waypoint, '5+0.375' at instant i of `samples` in segment 5 (the device's words)."""
+    if i == 0:
+        return str(k)
+    milli = (1000 * i + samples // 2) // samples
+    return f"{k}+0." + f"{milli:03d}".rstrip("0")
+
+
+def _poses(deg, lim):
+    """(body hits (..., 3), L0-L2 gap) of joint angles in degrees."""
+    pts = kinematics.fk_deg(deg, lim.geometry)
+    return kinematics.body_collisions(pts, lim.geometry), kinematics.link_clearance(pts)
+
+
 def _check_geometry(traj, lim):
-    """Body collision of every link segment and the L0/L2 clearance."""
+    """Body collision per link and the L0/L2 clearance, at the device's
+    instants: each segment's waypoint and the device_samples equally spaced
+    instants inside it (one collision per link and segment, at the first
+    instant; one clearance, at the least gap), and the last waypoint's pose."""
     out = []
-    times, seg, wp = sample_times_ms(traj, lim)
-    hits = np.zeros((len(times), 3), dtype=bool)
-    clear = np.zeros(len(times))
-    chunk = 200_000
-    for i in range(0, len(times), chunk):
-        goals = traj.commanded(times[i:i + chunk])
-        deg = np.stack([units.joint_count_to_deg(goals[:, ch]) for ch in range(3)], axis=1)
-        pts = kinematics.fk_deg(deg, lim.geometry)
-        hits[i:i + chunk] = kinematics.body_collisions(pts, lim.geometry)
-        clear[i:i + chunk] = kinematics.link_clearance(pts)
+    samples = lim.device_samples + 1
+    s = np.arange(samples) / float(samples)
+    cubics = check_cubics(traj)
+    n = traj.n
+    # goals at every instant, in the device's Horner order: (segments, instants, joints)
+    counts = np.empty((n - 1, samples, 3))
+    for k, row in enumerate(cubics):
+        for j in range(3):
+            base, c1, c2, c3 = row[j]
+            counts[k, :, j] = base + s * (c1 + s * (c2 + s * c3))
+    last = np.asarray(traj.counts[-1][:3], dtype=float)[None, :]
+    hits_seg, gap_seg = _poses(units.joint_count_to_deg(counts), lim)
+    hits_last, gap_last = _poses(units.joint_count_to_deg(last), lim)
+    need_um = _round_value(lim.clearance * 1e6)
+    for k in range(n):
+        if k < n - 1:
+            hits, gaps, h = hits_seg[k], gap_seg[k], traj.t_ms[k + 1] - traj.t_ms[k]
+        else:
+            hits, gaps, h = hits_last, gap_last, 0
+        for j, link in enumerate(kinematics.LINKS):
+            where = np.nonzero(hits[:, j])[0]
+            if len(where):
+                i = int(where[0])
+                out.append(Violation("collision", f"waypoint {_instant_text(k, i, samples)}: link {link} "
+                                                  "enters the body box",
+                                     k, segment=i > 0, line=traj.line_of(k), link=link,
+                                     t_ms=float(traj.t_ms[k] + h * i / samples)))
+        i = int(np.argmin(gaps))
+        if gaps[i] < lim.clearance:
+            um = _round_value(float(gaps[i]) * 1e6)
+            out.append(Violation("clearance", f"waypoint {_instant_text(k, i, samples)}: links L0 and L2 "
+                                              f"are {_mm_text(um)} mm apart (min {_mm_text(need_um)} mm)",
+                                 k, segment=i > 0, line=traj.line_of(k), link="L0/L2",
+                                 t_ms=float(traj.t_ms[k] + h * i / samples), value=float(gaps[i]),
+                                 limit=lim.clearance))
+    return out
+
+
+def _mm_text(um):
+    """um as mm with one decimal, rounded half up (the device's words)."""
+    tenths = (max(um, 0) + 50) // 100
+    return f"{tenths // 10}.{tenths % 10}"
+
+
+def _sampled_warnings(traj, lim, found):
+    """What the host's sampling every sample_ms finds in a segment where the
+    device's instants found nothing of that kind: a body contact or a gap
+    below the clearance between the device's instants. Not a violation (the
+    device does not look there, and both sides must agree); the report shows
+    it so that a waypoint can be added."""
+    if lim.sample_ms <= 0 or traj.n < 2:
+        return []
+    times, seg, _ = sample_times_ms(traj, lim)
+    inner = seg >= 0
+    times, seg = times[inner], seg[inner]
+    goals = traj.commanded(times)[:, :3]   # the goals sent
+    hits, gaps = _poses(units.joint_count_to_deg(np.asarray(goals, dtype=float)), lim)
+    seen = {(v.check, v.waypoint, v.link) for v in found}
+    out = []
     for j, link in enumerate(kinematics.LINKS):
-        for k in np.nonzero(hits[:, j] & (wp >= 0))[0]:
-            w = int(wp[k])
-            out.append(Violation("collision", f"link {link} touches or enters the body box",
-                                 w, line=traj.line_of(w), link=link, t_ms=float(times[k])))
-        bad = hits[:, j] & (seg >= 0)
-        for s in np.unique(seg[bad]):
-            first = times[bad & (seg == s)].min()
-            out.append(Violation("collision", f"link {link} touches or enters the body box "
-                                              f"during the motion (first at t = {first:.0f} ms)",
-                                 int(s), segment=True, line=traj.line_of(int(s)), link=link,
-                                 t_ms=float(first)))
-    low = clear < lim.clearance - 1e-12
-    for k in np.nonzero(low & (wp >= 0))[0]:
-        w = int(wp[k])
-        out.append(Violation("clearance", f"links L0 and L2 are {clear[k] * 1000:.1f} mm apart, "
-                                          f"less than {lim.clearance * 1000:.0f} mm",
-                             w, line=traj.line_of(w), link="L0/L2", t_ms=float(times[k]),
-                             value=float(clear[k]), limit=lim.clearance))
-    for s in np.unique(seg[low & (seg >= 0)]):
-        sel = low & (seg == s)
-        i = np.nonzero(sel)[0][np.argmin(clear[sel])]
-        out.append(Violation("clearance", f"links L0 and L2 come within {clear[i] * 1000:.1f} mm "
-                                          f"during the motion (at t = {times[i]:.0f} ms), less "
-                                          f"than {lim.clearance * 1000:.0f} mm",
-                             int(s), segment=True, line=traj.line_of(int(s)), link="L0/L2",
-                             t_ms=float(times[i]), value=float(clear[i]), limit=lim.clearance))
+        for k in np.unique(seg[hits[:, j]]):
+            k = int(k)
+            if ("collision", k, link) in seen:
+                continue
+            first = float(times[hits[:, j] & (seg == k)].min())
+            out.append(Violation("collision", f"between waypoints {k} and {k + 1}: link {link} touches the "
+                                              f"body box at t = {first:.0f} ms, between the device's "
+                                              "instants (it does not see it: add a waypoint there)",
+                                 k, segment=True, line=traj.line_of(k), link=link, t_ms=first))
+    for k in np.unique(seg[gaps < lim.clearance]):
+        k = int(k)
+        if ("clearance", k, "L0/L2") in seen:
+            continue
+        sel = (seg == k) & (gaps < lim.clearance)
+        i = np.nonzero(sel)[0][np.argmin(gaps[sel])]
+        out.append(Violation("clearance", f"between waypoints {k} and {k + 1}: links L0 and L2 come within "
+                                          f"{gaps[i] * 1000:.1f} mm at t = {times[i]:.0f} ms, between the "
+                                          "device's instants (it does not see it: add a waypoint there)",
+                             k, segment=True, line=traj.line_of(k), link="L0/L2", t_ms=float(times[i]),
+                             value=float(gaps[i]), limit=lim.clearance))
     return out
 
 
@@ -287,13 +458,25 @@ def report(traj, violations, limits=None):
     if not violations:
         lines.append("SAFE: no violation")
     else:
-        lines.append(f"UNSAFE: {len(violations)} violation(s)")
+        lines.append(summary(violations))
         lines += ["  " + str(v) for v in violations]
+    lines += ["  warning: " + str(w) for w in getattr(violations, "warnings", ())]
     return "\n".join(lines)
+
+
+def summary(violations):
+    """The verdict line, in the device's words for the count and the first
+    violation: 'UNSAFE: 11 violations, first: waypoint 5-6: R0 speed ...'."""
+    if not violations:
+        return "SAFE: no violation"
+    n = len(violations)
+    return f"UNSAFE: {n} violation{': ' if n == 1 else 's, first: '}{violations[0].message}"
 
 
 def report_dict(traj, violations):
     """Report as a dict for --json."""
     return {"source": traj.source, "waypoints": traj.n, "duration_ms": traj.duration_ms,
             "legacy": traj.legacy, "safe": not violations,
-            "violations": [v.to_dict() for v in violations]}
+            "summary": summary(violations),
+            "violations": [v.to_dict() for v in violations],
+            "warnings": [w.to_dict() for w in getattr(violations, "warnings", ())]}

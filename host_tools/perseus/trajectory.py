@@ -298,7 +298,11 @@ def parse_legacy(data, source="<text>", interval_ms=None, duration_ms=None, ids=
                                   "non-blank line", lineno, source)
         values = []
         for i, tok in enumerate(toks, start=1):
-            values.append(_int(tok, f"value {i}", lineno, source))
+            v = _int(tok, f"value {i}", lineno, source)
+            if v > 4095:   # as the device: a goal is a count, 0..4095 (docs/trajectory-format.md)
+                raise FileFormatError(f"legacy file: number {i} ({v}) is out of range "
+                                      "(expected 0..4095)", lineno, source)
+            values.append(v)
         vline = lineno
     if not values:
         raise FileFormatError("empty legacy file", None, source)

@@ -221,7 +221,10 @@ def test_ids_checked_when_configured():
     tr = traj([[2048] * 3 + [1]] * 2)
     tr.ids = (5, 6, 7, 8)
     assert chk.check(tr) == []
-    assert [v.check for v in chk.check(tr, chk.Limits(ids=(1, 2, 3, 4)))] == ["ids"]
+    # one violation per channel whose ID differs, as the device counts them
+    vs = chk.check(tr, chk.Limits(ids=(1, 6, 3, 4)))
+    assert [(v.check, v.channel) for v in vs] == [("ids", "R0"), ("ids", "R2"), ("ids", "GRIP")]
+    assert vs[2].message == "actuators: gripper is ID 8 in the file, the device's is ID 4"
 
 
 def test_report_and_json():

@@ -44,7 +44,7 @@ def test_push_flags_legacy_printed_but_not_written(run_gen, tmp_path):
     vals = [int(v) for v in so.split()]
     assert vals[:11] == [2560, 2508, 2457, 2406, 2355, 2304, 2252, 2201, 2150, 2099, 2048]
     assert vals[33:] == [1025] + [1] * 10
-    assert "GRIP" in se and "speed" in se and "not written" in se
+    assert "gripper speed" in se and "not written" in se
 
 
 # --- --for step: the lab's legacy files, checked as the device checks a step run ---------
@@ -107,7 +107,7 @@ def test_check_for_step(run_gen, tmp_path):
     f = tmp_path / "lab.txt"
     f.write_text(" ".join(str(v) for v in LAB_PUSH) + "\n")
     rc, so, _ = run_gen("check", f)
-    assert rc == 1 and "GRIP" in so
+    assert rc == 1 and "gripper" in so
     rc, so, _ = run_gen("check", f, "--for", "step")
     assert rc == 0 and "run NAME step" in so
 
