@@ -3,6 +3,11 @@
 // parse error or every violation, then "FILE: ok" / "FILE: unsafe N" /
 // "FILE: syntax". Exit 0 if all ok, 1 if any unsafe or syntax, 2 on usage
 // error or an unreadable file. --json prints one JSON object per file instead.
+// Each JSON object also carries "reply": what the device answers for that
+// file (its TrajSink, as for `run NAME smooth`: "" when accepted, else the
+// parse error or "unsafe: N violations, first: ..."), so a test compares the
+// host's words with the arm's own. Any number of files go through one process
+// (a test's batch of thousands: no process per file).
 // --config PERSEUS.CFG takes the arm geometry, link clearance and body box
 // from a configuration file, as the device does at boot (a refused entry is a
 // usage error here, so a test cannot run on a geometry it did not mean).
@@ -12,6 +17,7 @@
 #include <string.h>
 #include <string>
 
+#include "app_traj_sink.h"
 #include "settings.h"
 #include "settings_geometry.h"
 #include "traj_check.h"
@@ -20,6 +26,7 @@
 namespace {
 
 Trajectory g_traj;   // 12 KB: static, as on the device
+Trajectory g_sink_traj;   // the device's sink parses into its own
 TrajLimits g_limits;
 
 void usage() {
@@ -86,20 +93,37 @@ int check_file(const char* path, bool json, uint32_t interval_ms, size_t chunk) 
     }
     return 2;
   }
-  TrajParser p;
-  p.begin(&g_traj, interval_ms);
+  std::string data;
   char buf[4096];
-  bool ok = true;
   size_t n;
+  while ((n = fread(buf, 1, sizeof(buf), f)) > 0) data.append(buf, n);
+  fclose(f);
   // Small chunks, as SD blocks and WiFi packets arrive on the device.
   if (chunk == 0 || chunk > sizeof(buf)) chunk = sizeof(buf);
-  while (ok && (n = fread(buf, 1, chunk, f)) > 0) ok = p.feed(buf, n);
-  fclose(f);
+  TrajParser p;
+  p.begin(&g_traj, interval_ms);
+  bool ok = true;
+  for (size_t at = 0; ok && at < data.size(); at += chunk) {
+    ok = p.feed(data.data() + at, data.size() - at < chunk ? data.size() - at : chunk);
+  }
   if (ok) ok = p.finish();
+  // The device's answer: the bytes through its own sink, as `run NAME smooth` takes them.
+  char reply[192] = {0};
+  {
+    TrajSink sink;
+    sink.setup(&g_sink_traj, &g_limits, interval_ms, true);
+    sink.begin();
+    bool fed = true;
+    for (size_t at = 0; fed && at < data.size(); at += chunk) {
+      fed = sink.feed(data.data() + at, data.size() - at < chunk ? data.size() - at : chunk);
+    }
+    if (sink.finish(reply, sizeof reply)) reply[0] = '\0';
+  }
   if (!ok) {
     if (json) {
-      printf("{\"file\": %s, \"verdict\": \"syntax\", \"error\": {\"line\": %u, \"message\": %s}}\n",
-             json_str(path).c_str(), (unsigned)p.error().line, json_str(p.error().message).c_str());
+      printf("{\"file\": %s, \"verdict\": \"syntax\", \"error\": {\"line\": %u, \"message\": %s}, \"reply\": %s}\n",
+             json_str(path).c_str(), (unsigned)p.error().line, json_str(p.error().message).c_str(),
+             json_str(reply).c_str());
     } else {
       printf("%s: %s\n%s: syntax\n", path, p.error().message, path);
     }
@@ -119,7 +143,7 @@ int check_file(const char* path, bool json, uint32_t interval_ms, size_t chunk) 
              i ? ", " : "", traj_violation_name(v.kind), (unsigned)v.channel, (unsigned)v.waypoint, (unsigned)v.sample,
              (unsigned)v.samples, (int)v.value, (int)v.limit, json_str(text).c_str());
     }
-    printf("]}\n");
+    printf("], \"reply\": %s}\n", json_str(reply).c_str());
   } else {
     for (uint16_t i = 0; i < report.stored; ++i) {
       char text[128];
