@@ -175,13 +175,14 @@ _SEGMENT_KIND = {"wrap": 0, "speed": 1, "accel": 2}
 def _order(v):
     """Sort key of the format's one order: waypoint by waypoint; at each the
     IDs (waypoint 0), the values per channel, the segment's wrap, speed and
-    acceleration per channel, the collisions per link, the clearance."""
+    acceleration per channel, the collisions (by first instant, then link),
+    the clearance."""
     if v.check == "ids":
         return (0, 0, CHANNELS.index(v.channel), 0)
     if v.check in _SEGMENT_KIND:
         return (v.waypoint, 2, CHANNELS.index(v.channel), _SEGMENT_KIND[v.check])
-    if v.check == "collision":
-        return (v.waypoint, 3, kinematics.LINKS.index(v.link), 0)
+    if v.check == "collision":   # as found: instant by instant, then link
+        return (v.waypoint, 3, v.t_ms, kinematics.LINKS.index(v.link))
     if v.check == "clearance":
         return (v.waypoint, 4, 0, 0)
     return (v.waypoint, 1, CHANNELS.index(v.channel), 0)
