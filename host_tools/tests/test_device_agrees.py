@@ -6,9 +6,10 @@ the same rules on the PC. Here both judge the shared vectors
 (tests_native/vectors/traj) and a few hundred random trajectories, through
 the firmware's own code compiled natively (build/native/tools/traj_check).
 
-Where they may differ by design: the host also samples every 2 ms between
-waypoints, so any collision the device finds the host finds too, not the
-other way round.
+Both judge the same instants with the same rules (docs/trajectory-format.md,
+"Order and count"), so the kinds found are the same, geometry included; the
+host's 2 ms sampling gives warnings, not violations. The exact count, order
+and words are held in test_check_agree_random.py.
 """
 import json
 import os
@@ -135,10 +136,8 @@ def test_random_trajectories_judged_alike(tmp_path):
             assert dkinds - GEOMETRIC <= host, "%s: device %s, host %s" % (p, dkinds, host)
             continue
         compared += 1
-        # every rule but the sampled geometry is exact on both sides
-        assert host - GEOMETRIC == dkinds - GEOMETRIC, "%s: host %s, device %s" % (p, host, dkinds)
-        # the host samples finer: what the device finds, the host finds
-        assert dkinds & GEOMETRIC <= host & GEOMETRIC, "%s: device found %s, host only %s" % (p, dkinds, host)
+        # every rule, the geometry at the device's instants included, is the same on both sides
+        assert host == dkinds, "%s: host %s, device %s" % (p, host, dkinds)
     assert compared >= 150, "only %d of %d fully comparable" % (compared, len(paths))
     # the random set exercises the rules, not just the happy path
     assert {"range", "speed", "accel", "collision"} <= seen, seen
@@ -200,7 +199,6 @@ def test_random_trajectories_judged_alike_with_a_configured_geometry(tmp_path, c
         assert (verdict == "unsafe") == bool(host), "%s: host %s, device %s" % (p, host, verdict)
         seen |= host
         if complete:
-            assert host - GEOMETRIC == dkinds - GEOMETRIC, "%s: host %s, device %s" % (p, host, dkinds)
-            assert dkinds & GEOMETRIC <= host & GEOMETRIC, "%s: device %s, host %s" % (p, dkinds, host)
+            assert host == dkinds, "%s: host %s, device %s" % (p, host, dkinds)
     # each configuration makes its rule fire (the default geometry never fires these)
     assert ("collision" if cfg == "payload.cfg" else "clearance") in seen, seen

@@ -406,3 +406,59 @@ TEST(Check, BodyBoxAndRootOffsetComeFromTheLimits) {
   EXPECT_EQ(r.v[0].kind, TV_COLLISION);
   EXPECT_EQ(r.v[0].channel, 0);
 }
+
+// --- one order, one count, the same words as the host (docs/trajectory-format.md, "Order and count")
+
+TEST(Check, OrderIsWaypointByWaypointAndEachUnitCountsOnce) {
+  // Waypoint 1 out of range on R0 and R1, segment 1-2 too fast on R0 (1.5 * 1500 / 0.6 = 3750).
+  traj_clear(&g_t);
+  traj_add(&g_t, 0, 2048, 2048, 2048, 1);
+  traj_add(&g_t, 4000, 1000, 3100, 2048, 1);
+  traj_add(&g_t, 4600, 2500, 3100, 2048, 1);
+  g_t.ids[3] = 9;
+  TrajReport r;
+  EXPECT_FALSE(traj_check(g_t, defaults(), &r));
+  std::string all;
+  for (uint16_t i = 0; i < r.stored; ++i) all += describe(r.v[i]) + "\n";
+  EXPECT_EQ(all,
+            "actuators: gripper is ID 9 in the file, the device's is ID 4\n"
+            "waypoint 1: R0 at 1000 beyond -90 deg (min 1024), CW\n"
+            "waypoint 1: R1 at 3100 beyond +90 deg (max 3072), CCW\n"
+            "waypoint 1-2: R0 speed peaks at 3750 counts/s (max 2389)\n"
+            "waypoint 1-2: R0 acceleration peaks at 25000 counts/s^2 (max 20000)\n"
+            "waypoint 2: R1 at 3100 beyond +90 deg (max 3072), CCW\n");
+  EXPECT_EQ(r.total, 6);
+}
+
+TEST(Check, LimitAnglesAndClearancesAreWordedInIntegers) {
+  // a tightened limit off the whole degrees: (1100 - 2048) * 360 / 4096 = -83.32 -> "-83.3";
+  // 2054: +0.527 -> "+0.5"; gripper 12: 0.967 -> "1"
+  TrajViolation v = {TV_RANGE, 0, 4, 1000, 1100, 0, 8};
+  EXPECT_EQ(describe(v), "waypoint 4: R0 at 1000 beyond -83.3 deg (min 1100), CW");
+  v.value = 2100;
+  v.limit = 2054;
+  EXPECT_EQ(describe(v), "waypoint 4: R0 at 2100 beyond +0.5 deg (max 2054), CCW");
+  TrajViolation g = {TV_RANGE, 3, 0, 20, 12, 0, 8};
+  EXPECT_EQ(describe(g), "waypoint 0: gripper at 20 beyond 1 deg (max 12), CCW");
+  // 29 950 um is 29.95 mm: half up to 30.0, the host's rule (integers on both sides)
+  TrajViolation c = {TV_CLEARANCE, 0, 1, 29950, 30000, 0, 8};
+  EXPECT_EQ(describe(c), "waypoint 1: links L0 and L2 are 30.0 mm apart (min 30.0 mm)");
+}
+
+TEST(Check, APeakOnTheLimitIsAllowedAndOneAboveIsNot) {
+  // 1000 counts in 1 s from rest to rest: peak speed exactly 1500 counts/s, acceleration 6000.
+  quiet(&g_t);
+  g_t.wp[1].goal[0] = 3048;
+  g_t.wp[1].t_ms = 1000;
+  TrajLimits l = defaults();
+  l.max_velocity_cps = 1500;
+  l.max_accel_cps2 = 6000;
+  TrajReport r;
+  EXPECT_TRUE(traj_check(g_t, l, &r));
+  l.max_velocity_cps = 1499;
+  l.max_accel_cps2 = 5999;
+  EXPECT_FALSE(traj_check(g_t, l, &r));
+  ASSERT_EQ(r.total, 2);
+  EXPECT_EQ(r.v[0].value, 1500);
+  EXPECT_EQ(r.v[1].value, 6000);
+}
