@@ -196,7 +196,11 @@ def random_files(rng, directory, count):
     paths = []
     for k in range(count):
         kind = k % 6
-        if kind in (0, 1):
+        if k < 4:          # the largest files: 1024 waypoints, thousands of violations
+            n = 1024
+            t = _times(rng, n, 1, 40)
+            rows = [[rng.randint(0, 4095) for _ in range(4)] for _ in range(n)]
+        elif kind in (0, 1):
             t, rows = valid(rng)
         elif kind in (2, 3):
             t, rows = near_limits(rng)
@@ -238,12 +242,15 @@ def test_random_files_get_the_same_verdict_count_and_words(tmp_path):
             seen[v["kind"]] = seen.get(v["kind"], 0) + 1
         if d.get("total", 0) > KEPT:
             seen["more than kept"] = seen.get("more than kept", 0) + 1
+        if d.get("total", 0) >= 10000:
+            seen["10 000 or more"] = seen.get("10 000 or more", 0) + 1
     took = time.monotonic() - start
     assert not bad, "%d of %d files judged differently:\n%s" % (len(bad), len(paths), "\n".join(bad[:20]))
     # the set exercises every verdict and every rule the default geometry can break
     for what in ("ok", "unsafe", "syntax", "range", "wrap", "speed", "accel", "collision", "ids",
                  "more than kept"):
         assert seen.get(what, 0) >= 5, (what, seen)
+    assert seen.get("10 000 or more", 0) >= 2, seen
     assert seen["ok"] >= 400 and seen["unsafe"] >= 800, seen
     # fast: one process for the batch (generous bound: two other CPU-bound jobs beside it)
     assert took < 45, "took %.1f s" % took

@@ -150,7 +150,7 @@ CASES = [
     ("check_ids.ptj", base(l3=b"actuators 5 6 7 8"), ["unsafe", "R0", "ID 5", "ID 1"]),
     ("check_speed.ptj", base(l7=b"200 2900 2000 2048 1"), ["unsafe", "R0", "speed", "max 2389"]),
     ("check_accel.ptj", base(l7=b"1000 2100 2000 2048 1", l8=b"1100 2148 1950 2048 1"), ["unsafe", "acceleration", "max 20000"]),
-    ("check_message_cut.ptj", base(l7=b"1000 2100 2000 2048 1", l8=b"1100 2148 1950 2048 1"), ["unsafe", "(max 20000)"], "@known-wrong"),
+    ("check_message_cut.ptj", base(l7=b"1000 2100 2000 2048 1", l8=b"1100 2148 1950 2048 1"), ["unsafe", "(max 20000)"]),
     ("check_collision.ptj", base(l7=b"4000 1024 1024 2048 1", l8=b"8000 1024 1024 2048 1"), ["unsafe", "L1", "body"]),
     ("check_many.ptj", base(l7=b"1000 1000 3100 4000 2000"), ["unsafe", "violations, first"]),
     ("check_legacy_range.ptj", b"1030 1020 2048 2048 2048 2048 1 1\n", ["unsafe", "waypoint 1", "R0", "1020"]),

@@ -1,7 +1,7 @@
 // The bad-input corpus of trajectory files (tests_native/corpus/traj/):
 // every file goes through the device's own check, TrajSink (the streaming
-// parser, then every safety rule with the default limits), with the 96-byte
-// message buffer an upload's verdict has, and the message must hold what the
+// parser, then every safety rule with the default limits), with the message
+// buffer an upload's verdict has (LINK_MAX_OUT_LINE), and the message must hold what the
 // manifest says a user needs: the line and what was expected.
 // CORPUS_DUMP=1 prints every message (to review the wording).
 #include <gtest/gtest.h>
@@ -15,11 +15,12 @@
 
 #include "app_traj_sink.h"
 #include "corpus_manifest.h"
+#include "link_config.h"
 #include "traj_check.h"
 
 namespace {
 
-const size_t kUploadMessage = 96;  // LinkHub::upload_finish's buffer for the store's verdict
+const size_t kUploadMessage = LINK_MAX_OUT_LINE;  // LinkHub::upload_finish's buffer for the store's verdict
 
 std::string dir() { return corpus::root() + "tests_native/corpus/traj"; }
 

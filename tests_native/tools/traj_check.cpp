@@ -18,6 +18,7 @@
 #include <string>
 
 #include "app_traj_sink.h"
+#include "link_config.h"
 #include "settings.h"
 #include "settings_geometry.h"
 #include "traj_check.h"
@@ -108,7 +109,7 @@ int check_file(const char* path, bool json, uint32_t interval_ms, size_t chunk) 
   }
   if (ok) ok = p.finish();
   // The device's answer: the bytes through its own sink, as `run NAME smooth` takes them.
-  char reply[192] = {0};
+  char reply[LINK_MAX_OUT_LINE] = {0};   // the room the device's upload and run verdicts have
   {
     TrajSink sink;
     sink.setup(&g_sink_traj, &g_limits, interval_ms, true);
