@@ -1,22 +1,27 @@
 """The safety checks of docs/trajectory-format.md, applied to a Trajectory.
 
-check() returns every violation, not just the first. Checks:
-  ids          the actuator IDs are the expected ones (when limits.ids is set)
-  range        0 <= count <= 4095 on every channel
-  joint_limit  1024 <= count <= 3072 on R0..R2 (CW below, CCW above)
-  gripper      1 <= count <= 1025 on the gripper (CW below, CCW above)
+check() returns every violation, not just the first, with the device's unit,
+order and words (traj_check.cpp; the format page's "Order and count"), so
+host and arm agree on the verdict, the count and the first violation:
+  ids          each channel's actuator ID is the expected one (when limits.ids is set)
+  joint_limit  1024 <= count <= 3072 on R0..R2 (CW below, CCW above): one per channel and waypoint
+  gripper      1 <= count <= 1025 on the gripper (likewise)
+  range        the same unit for a count outside 0..4095 (not from a parsed file)
   wrap         no step of more than 2048 counts between neighbouring waypoints
-  speed        peak |C'(t)| of the PCHIP curve of every segment and channel
+  speed        peak |C'(t)| of the PCHIP curve, per segment and channel
   accel        peak |C''(t)| likewise
-  collision    no link segment touches or enters the body box, at every
-               waypoint, at 7 equally spaced instants inside every segment
-               (what the device samples) and every 2 ms (host)
-  clearance    links L0 and L2 stay at least 0.03 m apart, same instants
-Collision and clearance are evaluated on the goals the firmware sends
-(PCHIP rounded to whole counts). The arm geometry, the clearance and the body
-box are the device's defaults unless a PERSEUS.CFG says otherwise:
-config_limits() reads its geometry keys exactly as the firmware does
-(docs/configuration.md, "Arm geometry").
+  collision    no link segment touches or enters the body box at the device's
+               instants (each segment's waypoint and 7 inside it; the last
+               waypoint): one per link and segment, at the first instant
+  clearance    links L0 and L2 stay at least 0.03 m apart, same instants: one
+               per segment, at the least gap
+The peaks are computed in double in the format's order of operations, as the
+device does, so a peak on a limit is judged alike. The host also samples
+every sample_ms (2 ms): what only that finds is in check()'s .warnings, shown
+by report(), not a violation (the device does not look there). The arm
+geometry, the clearance and the body box are the device's defaults unless a
+PERSEUS.CFG says otherwise: config_limits() reads its geometry keys exactly
+as the firmware does (docs/configuration.md, "Arm geometry").
 """
 import re
 from dataclasses import dataclass, asdict, field
