@@ -254,3 +254,22 @@ def test_random_files_get_the_same_verdict_count_and_words(tmp_path):
     assert seen["ok"] >= 400 and seen["unsafe"] >= 800, seen
     # fast: one process for the batch (generous bound: two other CPU-bound jobs beside it)
     assert took < 45, "took %.1f s" % took
+
+
+def test_what_only_the_2ms_sampling_finds_is_a_warning_not_a_violation():
+    # L1 reaches the body box at t = 2670 ms, after the device's last instant
+    # inside segment 0 (0+0.875 = 2625 ms) and before waypoint 1 (3000 ms),
+    # where both sides find it: the count stays the device's, the host warns.
+    rows = [[2658, 2638, 1448, 1], [2996, 2664, 1278, 1], [1804, 1299, 1879, 1]]
+    tr = trj.Trajectory(t_ms=[0, 3000, 6000], counts=rows)
+    lim = chk.Limits(max_speed=1e9, max_accel=1e12)
+    vs = chk.check(tr, lim)
+    assert [v.message for v in vs] == ["waypoint 1: link L1 enters the body box"]
+    assert [(w.check, w.link, w.waypoint) for w in vs.warnings] == [("collision", "L1", 0)]
+    assert 2625 < vs.warnings[0].t_ms < 3000
+    text = chk.report(tr, vs)
+    assert "UNSAFE: 1 violation: waypoint 1: link L1 enters the body box" in text
+    assert "warning: collision: between waypoints 0 and 1" in text
+    assert chk.report_dict(tr, vs)["warnings"][0]["link"] == "L1"
+    # without the host's sampling there is nothing to warn about
+    assert chk.check(tr, chk.Limits(max_speed=1e9, max_accel=1e12, sample_ms=0)).warnings == []
