@@ -126,7 +126,7 @@ def valid(rng):
     n = rng.randint(2, 12)
     rows = [[rng.randint(1700, 2400), rng.randint(1700, 2400), rng.randint(1700, 2400),
              rng.randint(*GRIP)] for _ in range(n)]
-    return _times(rng, n, 1500, 4000), rows
+    return _times(rng, n, 1500, 4000), rows, "valid"
 
 
 def near_limits(rng):
@@ -151,11 +151,23 @@ def near_limits(rng):
         else:
             h = rng.randint(1, 3000)
         t.append(t[-1] + h)
+    if rng.random() < 0.15:   # an acceleration exactly on the limit: 6 d / h^2 = 20 000 (allowed)
+        d, h = rng.choice(((300, 300), (1200, 600)))
+        h += rng.choice((0, 0, -1, 1))
+        ch = rng.randrange(3)
+        hold = [2048, 2048, 2048, 1]
+        moved = list(hold)
+        moved[ch] += rng.choice((d, -d))
+        k = rng.randint(0, 2)
+        rows = [list(hold)] * (k + 1) + [moved] * rng.randint(1, 2)
+        t = _times(rng, k + 1, 500, 900)
+        t += [t[-1] + h] + [t[-1] + h + 700 * (i + 1) for i in range(len(rows) - k - 2)]
+        return t, rows, "tie" if h in (300, 600) else "near"
     if rng.random() < 0.2 and n >= 2:   # a step of 2047..2050 counts on one channel
         ch = rng.randrange(4)
         base = rng.randint(0, 4095 - 2050)
         rows[0][ch], rows[1][ch] = base, base + rng.randint(2047, 2050)
-    return t, rows
+    return t, rows, "near"
 
 
 def broken(rng):
@@ -169,7 +181,7 @@ def broken(rng):
         else:
             row = [rng.randint(0, 4095) for _ in range(4)]
         rows.append(row)
-    return _times(rng, n, 1, rng.choice((5, 200, 2000, 10000))), rows
+    return _times(rng, n, 1, rng.choice((5, 200, 2000, 10000))), rows, "broken"
 
 
 def malformed(rng, text):
@@ -200,24 +212,25 @@ def random_files(rng, directory, count):
             n = 1024
             t = _times(rng, n, 1, 40)
             rows = [[rng.randint(0, 4095) for _ in range(4)] for _ in range(n)]
+            tag = "big"
         elif kind in (0, 1):
-            t, rows = valid(rng)
+            t, rows, tag = valid(rng)
         elif kind in (2, 3):
-            t, rows = near_limits(rng)
+            t, rows, tag = near_limits(rng)
         else:
-            t, rows = broken(rng)
+            t, rows, tag = broken(rng)
         tr = trj.Trajectory(t_ms=t, counts=rows)
         if rng.random() < 0.05:
             tr.ids = tuple(rng.choice((1, 2, 3, 4, 9)) for _ in range(4))
             if len(set(tr.ids)) < 4:
                 tr.ids = (1, 2, 3, 4)
-        if rng.random() < 0.1 and len(rows) <= 1024:
+        if rng.random() < 0.1 and tag != "tie":
             text = trj.write_legacy(tr)
-            name = "l%04d.txt" % k
+            name = "%s%04d.txt" % (tag, k)
         else:
             text = trj.write_ptrj(tr)
-            name = "r%04d.ptj" % k
-            if rng.random() < 0.08:
+            name = "%s%04d.ptj" % (tag, k)
+            if rng.random() < 0.08 and tag != "tie":
                 text = malformed(rng, text)
         p = os.path.join(directory, name)
         with open(p, "w", newline="", encoding="latin-1") as f:
@@ -242,6 +255,8 @@ def test_random_files_get_the_same_verdict_count_and_words(tmp_path):
             seen[v["kind"]] = seen.get(v["kind"], 0) + 1
         if d.get("total", 0) > KEPT:
             seen["more than kept"] = seen.get("more than kept", 0) + 1
+        if os.path.basename(p).startswith("tie") and d["verdict"] == "ok":
+            seen["on the limit, allowed"] = seen.get("on the limit, allowed", 0) + 1
         if d.get("total", 0) >= 10000:
             seen["10 000 or more"] = seen.get("10 000 or more", 0) + 1
     took = time.monotonic() - start
@@ -251,6 +266,8 @@ def test_random_files_get_the_same_verdict_count_and_words(tmp_path):
                  "more than kept"):
         assert seen.get(what, 0) >= 5, (what, seen)
     assert seen.get("10 000 or more", 0) >= 2, seen
+    # a peak exactly on its limit is allowed on both sides (the same double arithmetic)
+    assert seen.get("on the limit, allowed", 0) >= 20, seen
     assert seen["ok"] >= 400 and seen["unsafe"] >= 800, seen
     # fast: one process for the batch (generous bound: two other CPU-bound jobs beside it)
     assert took < 45, "took %.1f s" % took
