@@ -395,9 +395,12 @@ def _check_geometry(traj, lim):
                                                   "enters the body box",
                                      k, segment=i > 0, line=traj.line_of(k), link=link,
                                      t_ms=float(traj.t_ms[k] + h * i / samples)))
-        i = int(np.argmin(gaps))
-        if gaps[i] < lim.clearance:
-            um = _round_value(float(gaps[i]) * 1e6)
+        # in whole um, first instant of the least: as the device (a gap that is
+        # the same at every instant is then the same instant on both sides)
+        gaps_um = [_round_value(float(g) * 1e6) for g in gaps]
+        i = int(np.argmin(gaps_um))
+        um = gaps_um[i]
+        if um < need_um:
             out.append(Violation("clearance", f"waypoint {_instant_text(k, i, samples)}: links L0 and L2 "
                                               f"are {_mm_text(um)} mm apart (min {_mm_text(need_um)} mm)",
                                  k, segment=i > 0, line=traj.line_of(k), link="L0/L2",

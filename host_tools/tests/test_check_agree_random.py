@@ -43,9 +43,11 @@ def tool():
     return path
 
 
-def device(paths):
-    """{path: the tool's JSON object} for every file, in one process."""
-    p = subprocess.run([tool(), "--json"] + paths, capture_output=True, text=True, timeout=300)
+def device(paths, config=None):
+    """{path: the tool's JSON object} for every file, in one process (with
+    the geometry of the PERSEUS.CFG `config`, as the device reads it)."""
+    extra = ["--config", config] if config else []
+    p = subprocess.run([tool(), "--json"] + extra + paths, capture_output=True, text=True, timeout=300)
     assert p.returncode in (0, 1), p.stderr
     out = {}
     for line in p.stdout.splitlines():
@@ -55,7 +57,7 @@ def device(paths):
     return out
 
 
-def host(path):
+def host(path, limits=LIMITS):
     """(verdict, violations or the parse error) as the host tools judge the file."""
     try:
         t = trj.read(path, interval_ms=200, source=path)
@@ -63,13 +65,13 @@ def host(path):
         return "syntax", e
     except PerseusError as e:
         return "syntax", e
-    vs = chk.check(t, LIMITS)
+    vs = chk.check(t, limits)
     return ("unsafe" if vs else "ok"), vs
 
 
-def disagreement(path, d):
+def disagreement(path, d, limits=LIMITS):
     """None when host and device agree on the file, else what differs."""
-    verdict, h = host(path)
+    verdict, h = host(path, limits)
     if verdict != d["verdict"]:
         return "verdict: host %s (%s), device %s (%s)" % (
             verdict, h[0].message if verdict == "unsafe" else h, d["verdict"], d["reply"])
@@ -271,6 +273,25 @@ def test_random_files_get_the_same_verdict_count_and_words(tmp_path):
     assert seen["ok"] >= 400 and seen["unsafe"] >= 800, seen
     # fast: one process for the batch (generous bound: two other CPU-bound jobs beside it)
     assert took < 45, "took %.1f s" % took
+
+
+GEOMETRY_VECTORS = os.path.join(ROOT, "tests_native", "vectors", "geometry")
+
+
+@pytest.mark.parametrize("cfg, rule", [("payload.cfg", "collision"), ("short_l1.cfg", "clearance")])
+def test_random_files_agree_with_a_configured_geometry(tmp_path, cfg, rule):
+    # payload.cfg: a box beside the root that L0 can enter; short_l1.cfg: L1 = 20 mm,
+    # under the 30 mm clearance, so the L0-L2 gap (= L1 in every pose) breaks it at
+    # every instant: the least gap's instant must not be a float-rounding lottery.
+    path = os.path.join(GEOMETRY_VECTORS, cfg)
+    with open(path) as f:
+        limits = chk.config_limits(f.read(), LIMITS, source=path)
+    paths = random_files(random.Random(20261225), str(tmp_path), 600)
+    dev = device(paths, path)
+    bad = ["%s: %s" % (os.path.basename(p), why) for p in paths for why in [disagreement(p, dev[p], limits)] if why]
+    assert not bad, "%d of %d files judged differently:\n%s" % (len(bad), len(paths), "\n".join(bad[:20]))
+    fired = sum(v["kind"] == rule for p in paths for v in dev[p].get("violations", []))
+    assert fired >= 50, (rule, fired)
 
 
 def test_what_only_the_2ms_sampling_finds_is_a_warning_not_a_violation():

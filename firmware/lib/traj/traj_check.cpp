@@ -276,7 +276,7 @@ void TrajChecker::check_segment(uint16_t k, const TrajWindow& w) {
   // Poses: the waypoint itself, then the instants inside the segment.
   const uint8_t samples = last ? 1 : (limits_->collision_samples ? limits_->collision_samples : 1);
   bool hit[3] = {false, false, false};
-  float min_gap = 1.0e9f;
+  int32_t min_gap_um = 2000000000;
   uint8_t gap_sample = 0;
   for (uint8_t i = 0; i < samples; ++i) {
     const double s = (double)i / (double)samples;
@@ -285,14 +285,17 @@ void TrajChecker::check_segment(uint16_t k, const TrajWindow& w) {
       const CheckCubic& q = cubic[j];
       counts[j] = (float)(q.base + s * (q.c1 + s * (q.c2 + s * q.c3)));
     }
-    check_pose(counts, k, i, hit, &min_gap, &gap_sample);
+    check_pose(counts, k, i, hit, &min_gap_um, &gap_sample);
   }
-  const float need = limits_->link_clearance_m;
-  if (min_gap < need) add(TV_CLEARANCE, 0, k, round_pos(min_gap * 1.0e6f), round_pos(need * 1.0e6f), gap_sample);
+  // In whole um: a gap that stays the same through the segment (in exact
+  // arithmetic) has one least value and its first instant on both sides,
+  // whatever the float rounding of each pose.
+  const int32_t need_um = round_pos(limits_->link_clearance_m * 1.0e6f);
+  if (min_gap_um < need_um) add(TV_CLEARANCE, 0, k, min_gap_um, need_um, gap_sample);
 }
 
 void TrajChecker::check_pose(const float counts[PERSEUS_JOINTS], uint16_t k, uint8_t sample, bool* hit,
-                             float* min_gap, uint8_t* gap_sample) {
+                             int32_t* min_gap_um, uint8_t* gap_sample) {
   float deg[PERSEUS_JOINTS];
   for (uint8_t j = 0; j < PERSEUS_JOINTS; ++j) {
     deg[j] = (counts[j] - (float)PERSEUS_JOINT_ZERO_COUNT) * (360.0f / (float)PERSEUS_COUNTS_PER_REV);
@@ -308,8 +311,9 @@ void TrajChecker::check_pose(const float counts[PERSEUS_JOINTS], uint16_t k, uin
     }
   }
   const float gap = traj_segment_distance(p[0], p[1], p[2], p[3]);
-  if (gap < *min_gap) {
-    *min_gap = gap;
+  const int32_t gap_um = round_pos(gap * 1.0e6f);
+  if (gap_um < *min_gap_um) {
+    *min_gap_um = gap_um;
     *gap_sample = sample;
   }
 }

@@ -84,7 +84,7 @@ class TrajChecker {
   void check_at(uint16_t k, const TrajWindow& w, const uint8_t ids[PERSEUS_CHANNELS]);
   void check_waypoint(uint16_t k, const Waypoint& w);
   void check_segment(uint16_t k, const TrajWindow& w);
-  void check_pose(const float counts[PERSEUS_JOINTS], uint16_t k, uint8_t sample, bool* hit, float* min_gap,
+  void check_pose(const float counts[PERSEUS_JOINTS], uint16_t k, uint8_t sample, bool* hit, int32_t* min_gap_um,
                   uint8_t* gap_sample);
   void stream_check(uint16_t k);
   void whole_file(uint16_t count);
