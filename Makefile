@@ -14,11 +14,13 @@ all: native
 deps: $(VENV)/.stamp
 	@scripts/ensure_deps.sh
 
-$(VENV)/.stamp: requirements.txt
+# the host tools go in editable (pyproject.toml): .venv/bin/perseus runs this tree
+$(VENV)/.stamp: requirements.txt pyproject.toml
 	@scripts/ensure_deps.sh
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -r requirements.txt
+	$(PY) -m pip install -q -e .
 	@touch $@
 
 $(BUILD)/build.ninja: CMakeLists.txt
