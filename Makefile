@@ -69,10 +69,10 @@ sim: native
 CAMPAIGN ?= 20
 SOAK     ?= 0
 bench: native
-	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) $(BENCH_ARGS)
+	$(PY) tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) $(BENCH_ARGS)
 
 bench-full: native
-	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 $(BENCH_ARGS)
+	$(PY) tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 $(BENCH_ARGS)
 
 clean:
 	rm -rf build

@@ -18,7 +18,7 @@ packages=(
   clang libclang-rt-14-dev                       # libFuzzer targets (Debian 12's clang is 14)
   python3 python3-venv                           # host tools and Python suites (.venv)
 )
-# make bench (host_tools/bench.py) needs nothing more: its ARM emulator count
+# make bench (tools/bench.py) needs nothing more: its ARM emulator count
 # uses arm-none-eabi-objdump (above); its Python packages are in requirements.txt.
 
 list=0

@@ -50,7 +50,7 @@ OLD_FIRMWARE = 44           # below 45: no Fast Sync Read, the firmware falls ba
 
 def swing(duration_ms, name="SIMRATE"):
     """The benchmark's slow swing of every channel from the rig's rest pose."""
-    import bench  # host_tools/bench.py (imported here: bench imports this module)
+    import bench  # tools/bench.py (imported here: bench imports this module)
     return bench.swing_trajectory(duration_ms, name=name)
 
 
@@ -273,7 +273,7 @@ if __name__ == "__main__":
 
 
 def bench_simrate(work, Row, bauds=(1000000, 3000000), reads=("sync", "fast"), window_s=1.0, control_hz=1000):
-    """`make bench` rows (host_tools/bench.py, part simrate): the exchange
+    """`make bench` rows (tools/bench.py, part simrate): the exchange
     rate each baud and read kind achieves on the simulated-clock rig against
     its target, 0.9 x the bus limit or the rate asked (1 kHz) where the bus
     carries more. The bus limit is the wire time alone (bytes x 10 / baud,

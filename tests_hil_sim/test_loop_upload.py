@@ -91,7 +91,7 @@ def test_largest_upload_is_checked_without_waiting_a_cycle_per_slice(loop_rig): 
     # (34 KB, ~850 slices) took at least 8.5 s by construction. The Due's loop()
     # never sleeps; perseus-native now does the same while a check is going.
     import time
-    import bench  # host_tools/bench.py: the same 1000-waypoint file as `make bench`
+    import bench  # tools/bench.py: the same 1000-waypoint file as `make bench`
     r = loop_rig()
     link = r.link()
     data = bench.ptrj_bytes(bench.dense_trajectory(1000))

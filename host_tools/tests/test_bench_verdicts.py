@@ -1,12 +1,8 @@
 """bench.py's judging: a measurement that did not run or read zero is a
 FAIL, never `ok`; correctness rows fail instead of missing (issue 14)."""
-import os
-import sys
-
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
-import bench  # noqa: E402
+import bench  # tools/bench.py (pytest.ini: pythonpath)
 
 
 def test_zero_or_missing_measurements_fail():

@@ -514,7 +514,7 @@ def push_once(binary, work, mode, traj_path, attempts=3):
 
 def bench_smooth(binary, work, repeat):
     path = os.path.join(work, "push.ptj")
-    p = subprocess.run([sys.executable, os.path.join(HERE, "gen_traj.py"), "--preset", "push", "-o", path],
+    p = subprocess.run([sys.executable, os.path.join(ROOT, "host_tools", "gen_traj.py"), "--preset", "push", "-o", path],
                        capture_output=True, text=True, timeout=120)
     if p.returncode != 0:
         raise BenchError("gen_traj.py --preset push: %s" % (p.stdout + p.stderr).strip())
@@ -954,7 +954,7 @@ def bench_dynamics(failures):
         import mujoco  # noqa: F401  (the one-off import is not part of a prediction)
         import tempfile
         path = os.path.join(tempfile.mkdtemp(prefix="bench_dyn"), "push.ptj")
-        subprocess.run([sys.executable, os.path.join(HERE, "gen_traj.py"), "--preset", "push", "-o", path],
+        subprocess.run([sys.executable, os.path.join(ROOT, "host_tools", "gen_traj.py"), "--preset", "push", "-o", path],
                        check=True, capture_output=True)
         traj = trj.read(path)
         for name in SCENARIOS:
