@@ -65,6 +65,13 @@ def config_limits(text, base=None, source="PERSEUS.CFG"):
     is an error here, naming the line: a check must not run on a geometry the
     device does not use."""
     base = base or Limits()
+    # an entry the device refuses keeps its default there: checking against
+    # the file as written would judge a configuration the arm does not run
+    from . import config
+    refused = config.parse(text, source).errors
+    if refused:
+        raise FileFormatError(f"{len(refused)} entr{'y' if len(refused) == 1 else 'ies'} the device refuses: "
+                              + "; ".join(str(p) for p in refused), None, source)
     mm = {}
     seen = {}
     for n, raw in enumerate(text.splitlines(), 1):
