@@ -24,7 +24,6 @@ import sys
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
 
 from perseus import units  # noqa: E402
 from perseus.errors import PerseusError, FileFormatError  # noqa: E402

@@ -54,7 +54,6 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
 
 from perseus import runlog, units, urdf                     # noqa: E402
 from perseus.errors import FileFormatError, InputError, PerseusError  # noqa: E402

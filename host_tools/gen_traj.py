@@ -36,11 +36,10 @@ import json
 import math
 import os
 import sys
-import tempfile
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from perseus import check as chk                      # noqa: E402
+from perseus import files                             # noqa: E402
 from perseus import maneuver as man                   # noqa: E402
 from perseus import trajectory as trj                 # noqa: E402
 from perseus.errors import InputError, PerseusError   # noqa: E402
@@ -303,15 +302,9 @@ def build_maneuver(a):
 
 def _write_atomic(path, text):
     """Write via a temporary file, so a failure leaves no partial file."""
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".gen_traj.")
     try:
-        with os.fdopen(fd, "w", newline="\n") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
+        files.write_atomic(path, text)   # the user's umask, not mkstemp's 0600
     except OSError as e:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
         raise InputError("-o", f"cannot write {path}: {e.strerror}") from None
 
 

@@ -28,7 +28,6 @@ import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
 
 from perseus import trajectory as trj  # noqa: E402
 from perseus.errors import PerseusError  # noqa: E402

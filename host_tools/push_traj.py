@@ -21,7 +21,6 @@ import re
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from perseus import check as chk                                    # noqa: E402
 from perseus import trajectory as trj                               # noqa: E402
