@@ -1,8 +1,15 @@
 #!/usr/bin/env python3
-"""Upload a trajectory to the PERSEUS arm, and optionally run it.
+"""Upload trajectories to the PERSEUS arm, and optionally run one (`perseus push`).
 
-  push_traj.py FILE --host HOST[:PORT] --key-file KEY [--name NAME] [--run [--mode smooth|step]]
+  push_traj.py FILE... --host HOST[:PORT] --key-file KEY [--replace] [--run [--mode smooth|step]]
   push_traj.py FILE --port /dev/ttyACM0 [--name NAME] [--run]
+
+The name on the arm is the file's `name` header, else its file name (1-8 of
+A-Z 0-9 _ -; the arm stores names upper case). A file name that does not fit
+is refused, never cut (a cut name could replace another trajectory), and so
+are two different files of one invocation that map to one name. Before
+uploading it says which stored trajectories it replaces; the arm keeps a
+stored trajectory of the same name with other content unless --replace.
 
 The file is checked here first (the device checks it again: it trusts no
 host). Over TCP the upload needs the arm's pre-shared key (a file holding 64
@@ -20,12 +27,13 @@ import os
 import re
 import sys
 import time
+import zlib
 
 
 from perseus import check as chk                                    # noqa: E402
 from perseus import trajectory as trj                               # noqa: E402
 from perseus.errors import PerseusError                             # noqa: E402
-from perseus.link import Link, LinkError, LinkTimeout, check_name, parse_key  # noqa: E402
+from perseus.link import Link, LinkError, LinkTimeout, check_name, parse_key, stored_name  # noqa: E402
 
 EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
 DEFAULT_TCP_PORT = 7777
@@ -43,12 +51,14 @@ class ArgParser(argparse.ArgumentParser):
 
 def parse_args(argv):
     p = ArgParser(prog="push_traj.py", description=__doc__.split("\n\n")[0])
-    p.add_argument("file", help="trajectory file (PTRJ or legacy)")
-    where = p.add_mutually_exclusive_group(required=True)
+    p.add_argument("files", nargs="+", metavar="FILE", help="trajectory files (.ptj, or legacy)")
+    where = p.add_mutually_exclusive_group()
     where.add_argument("--host", help="the arm's address, HOST or HOST:PORT (TCP, default port 7777)")
     where.add_argument("--port", help="the arm's USB serial device (the console; no key needed)")
     p.add_argument("--baud", type=int, default=115200, help="USB serial baud (default 115200)")
-    p.add_argument("--name", help="name on the arm (1-8 of A-Z 0-9 _ -; default: from the file name)")
+    p.add_argument("--name", help="name on the arm, one FILE only (default: its name header, else its file name)")
+    p.add_argument("--replace", action="store_true",
+                   help="store over trajectories of the same name with other content")
     p.add_argument("--key-file", help="file with the 64-hex-digit link key (TCP); default $PERSEUS_KEY_FILE")
     p.add_argument("--run", action="store_true", help="run it after the upload and follow it to the end")
     p.add_argument("--mode", choices=("smooth", "step"), default="smooth", help="run mode (default smooth)")
@@ -62,6 +72,8 @@ def parse_args(argv):
     a = p.parse_args(argv)
     if a.log_out and not a.run:
         raise UsageError("--log-out needs --run")
+    if len(a.files) > 1 and (a.name or a.run):
+        raise UsageError("--name and --run take one FILE (%d given)" % len(a.files))
     if a.interval_ms <= 0:
         raise UsageError("--interval-ms must be a positive number of milliseconds")
     if a.timeout is not None and a.timeout <= 0:
@@ -69,12 +81,16 @@ def parse_args(argv):
     return a
 
 
-def default_name(path):
-    stem = os.path.splitext(os.path.basename(path))[0].upper()
-    name = re.sub(r"[^A-Z0-9_-]", "", stem)[:8]
-    if not name:
-        raise UsageError("cannot make a name from %r: give --name" % path)
-    return name
+def default_name(path, header_name=""):
+    """The stored name of a file: its `name` header, else its file name; never cut."""
+    if header_name:
+        return stored_name(header_name)
+    stem = os.path.splitext(os.path.basename(path))[0]
+    try:
+        return stored_name(stem)
+    except LinkError:
+        raise UsageError("%s: the file name %r is not a name the arm takes (1-8 of A-Z a-z 0-9 _ -) "
+                         "and the file has no `name` header: give --name" % (path, stem))
 
 
 def split_host(text):
@@ -157,42 +173,69 @@ def follow_run(link, name, timeout, quiet):
                 print("arm: %s" % text)
 
 
-def fetch_log(link, log_name, path):
-    reply = link.command("log %s" % log_name, timeout=30.0)
-    with open(path, "w") as f:
-        for line in reply.data:
-            f.write(line + "\n")
-    return len(reply.data)
+def stored_on_arm(link):
+    """{NAME: crc32 hex} of the trajectories the arm holds (`list`)."""
+    out = {}
+    for line in link.command("list", timeout=20.0).data:
+        words = line.split()
+        if words:
+            out[words[0].upper()] = fields(line).get("crc32", "").lower()
+    return out
 
 
-def main(argv=None):
-    try:
-        a = parse_args(sys.argv[1:] if argv is None else argv)
-        name = a.name if a.name else default_name(a.file)
+def load_files(a):
+    """[(path, stored name, bytes)] of every FILE, checked; raises UsageError or returns an exit code."""
+    out, by_name = [], {}
+    for path in a.files:
         try:
-            check_name(name)
-        except LinkError as e:
-            raise UsageError("--name: %s" % e.text)
-        try:
-            with open(a.file, "rb") as f:
+            with open(path, "rb") as f:
                 data = f.read()
         except OSError as e:
-            raise UsageError("cannot read %s: %s" % (a.file, e.strerror))
-        if not a.no_check:
-            try:
-                traj = trj.read(data.decode("ascii", "replace"), interval_ms=a.interval_ms, source=a.file)
-            except PerseusError as e:
+            raise UsageError("cannot read %s: %s" % (path, e.strerror))
+        traj = None
+        try:
+            traj = trj.read(data.decode("ascii", "replace"), interval_ms=a.interval_ms, source=path)
+        except PerseusError as e:
+            if not a.no_check:
                 print("push_traj.py: %s" % e, file=sys.stderr)
                 return EXIT_BAD_INPUT
+        if a.name:
+            try:
+                name = stored_name(a.name)
+            except LinkError as e:
+                raise UsageError("--name: %s" % e.text)
+        else:
+            name = default_name(path, traj.name if traj is not None else "")
+        if name in by_name and by_name[name][1] != data:
+            raise UsageError("%s and %s would both be stored as %s: rename one (its `name` header or --name)"
+                             % (by_name[name][0], path, name))
+        if name in by_name:
+            continue   # the same content twice: one upload
+        by_name[name] = (path, data)
+        if not a.no_check:
             violations = chk.check(traj)
             if traj.legacy and a.mode == "step":
                 # legacy files carry no time: a step run waits for the arm at every state
                 violations = [v for v in violations if v.check not in ("speed", "accel")]
             if violations:
                 print(chk.report(traj, violations), file=sys.stderr)
-                print("push_traj.py: %s is unsafe: not uploaded" % a.file, file=sys.stderr)
+                print("push_traj.py: %s is unsafe: not uploaded" % path, file=sys.stderr)
                 return EXIT_REFUSED
+        out.append((path, name, data))
+    return out
+
+
+def main(argv=None):
+    try:
+        a = parse_args(sys.argv[1:] if argv is None else argv)
+        uploads = load_files(a)
+        if isinstance(uploads, int):
+            return uploads
         key = None
+        if not a.host and not a.port:
+            a.host = os.environ.get("PERSEUS_HOST")
+            if not a.host:
+                raise UsageError("where is the arm? --host HOST[:PORT] or --port DEVICE (or $PERSEUS_HOST)")
         if a.host:
             host, port = split_host(a.host)
             key = read_key(a.key_file or os.environ.get("PERSEUS_KEY_FILE"))
@@ -213,16 +256,29 @@ def main(argv=None):
                 except LinkError as e:
                     print("push_traj.py: authentication refused: %s" % e, file=sys.stderr)
                     return EXIT_LINK
-            try:
-                reply = link.upload(name, data, progress=Progress("upload %s" % name, a.quiet), timeout=30.0)
-            except LinkError as e:
-                if isinstance(e, LinkTimeout) or e.kind == "link":
-                    raise
-                print("push_traj.py: the arm refused %s: %s" % (name, e), file=sys.stderr)
-                return EXIT_REFUSED
-            print("arm: %s" % reply.text)
+            held = stored_on_arm(link)
+            for path, name, data in uploads:
+                crc = "%08x" % (zlib.crc32(data) & 0xFFFFFFFF)
+                if name in held and held[name] != crc:
+                    if not a.replace:
+                        print("push_traj.py: the arm already holds a different %s (crc32 %s): not replaced; "
+                              "pass --replace to store %s over it" % (name, held[name], path), file=sys.stderr)
+                        return EXIT_REFUSED
+                    print("push: %s replaces the stored %s (crc32 %s -> %s)" % (path, name, held[name], crc))
+                elif name in held:
+                    print("push: %s: the arm holds this same %s already" % (path, name))
+                try:
+                    reply = link.upload(name, data, progress=Progress("upload %s" % name, a.quiet), timeout=30.0,
+                                        replace=a.replace)
+                except LinkError as e:
+                    if isinstance(e, LinkTimeout) or e.kind == "link":
+                        raise
+                    print("push_traj.py: the arm refused %s (%s): %s" % (name, path, e), file=sys.stderr)
+                    return EXIT_REFUSED
+                print("arm: %s" % reply.text)
             if not a.run:
                 return EXIT_OK
+            name = uploads[0][1]
             try:
                 started = link.command("run %s %s" % (name, a.mode))
             except LinkError as e:
@@ -234,8 +290,13 @@ def main(argv=None):
             how, info, _ = follow_run(link, name, timeout, a.quiet)
             print("arm: run %s: %s" % (how, " ".join("%s=%s" % kv for kv in info.items())))
             if a.log_out and info.get("log", "").startswith("R"):
-                n = fetch_log(link, info["log"], a.log_out)
-                print("arm: log %s saved to %s (%d lines)" % (info["log"], a.log_out, n))
+                from perseus.cli.arm import fetch_log
+                try:
+                    log = fetch_log(link, info["log"], a.log_out, allow_gaps=True)
+                except PerseusError as e:
+                    print("push_traj.py: log %s: %s" % (info["log"], e), file=sys.stderr)
+                    return EXIT_REFUSED
+                print("arm: log %s saved to %s (%d lines)" % (info["log"], a.log_out, len(log.rows)))
             return EXIT_OK if how == "finished" else EXIT_REFUSED
     except (LinkError, OSError) as e:
         print("push_traj.py: link failed: %s" % e, file=sys.stderr)

@@ -21,7 +21,7 @@ import zlib
 
 from .errors import PerseusError
 
-NAME_RE = re.compile(r"[A-Za-z0-9_-]{1,8}\Z")
+NAME_RE = re.compile(r"[A-Za-z0-9_-]{1,8}\Z")  # the device stores names upper case (store_name.h)
 KEY_BYTES = 32
 MAX_LINE = 120  # the device's command line limit, without the line end
 DEFAULT_TIMEOUT = 5.0
@@ -104,6 +104,11 @@ def parse_key(key):
     if len(key) != KEY_BYTES:
         raise LinkError("link", f"key must be {KEY_BYTES} bytes, got {len(key)}")
     return key
+
+
+def stored_name(name):
+    """The name as the device stores it (case-insensitive: upper case)."""
+    return check_name(name).upper()
 
 
 def check_name(name):
@@ -315,8 +320,11 @@ class Link:
 
     # --- upload
 
-    def upload(self, name, data, progress=None, timeout=None, chunk=512):
-        """put NAME SIZE CRC32, then the bytes; returns the device's final reply.
+    def upload(self, name, data, progress=None, timeout=None, chunk=512, replace=False):
+        """put NAME SIZE CRC32 [replace], then the bytes; returns the device's final reply.
+
+        Without replace the device refuses to store over a trajectory of that
+        name with other content (error exists: ...); the same content is fine.
 
         progress(sent, total) is called after each chunk. Raises LinkError
         with the device's reason (CRC, stall, the store's check) on failure."""
@@ -325,7 +333,7 @@ class Link:
         if not data:
             raise LinkError("args", "nothing to upload (0 bytes)")
         crc = zlib.crc32(data) & 0xFFFFFFFF
-        ready = self.command(f"put {name} {len(data)} {crc:08x}", timeout)
+        ready = self.command(f"put {name} {len(data)} {crc:08x}" + (" replace" if replace else ""), timeout)
         if not ready.text.startswith("ready"):
             raise LinkError("upload", f"unexpected answer to put: {ready.line!r}")
         sent = 0
