@@ -9,6 +9,14 @@ emulator's record, with a plot of commanded against actual motion.
 Everything started is stopped again; exit 0 only if all of it succeeded.
 
   sim_run.py [--build build/native] [--out sim_out] [--preset push|swing] [--mode smooth|step]
+  sim_run.py --serve [--tcp-port N]     (`perseus sim --serve`: keep a simulated arm up)
+
+The output folder is the tool's own: it makes it (with a marker file,
+.perseus-sim) and refuses a non-empty folder it did not make; it replaces
+only its own files there. --serve keeps the emulator and the firmware
+running, prints the arm's address and key file, and stops both on Ctrl-C.
+
+Exit codes: 0 ok; 1 the run failed; 2 bad input (flags, the output folder, no build).
 """
 import argparse
 import csv
@@ -19,12 +27,14 @@ import subprocess
 import sys
 import time
 
+import shutil
+
+from perseus import trajectory as trj
+from perseus.simarm import SimArm, SimError
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, "tests_hil_sim"))
-
-from perseus import trajectory as trj  # noqa: E402
+MARKER = ".perseus-sim"
 
 JOINT_IDS = (1, 2, 3)
 REST_CPS = 20.0       # below this a joint counts as at rest (counts per second)
@@ -175,22 +185,67 @@ def plot(path, traj, series, t0, title, t_from=None):
     plt.close(fig)
 
 
+def claim_out(out):
+    """Makes out the tool's own folder, or raises ValueError for a folder it did not make."""
+    if os.path.isdir(out) and os.listdir(out) and not os.path.exists(os.path.join(out, MARKER)):
+        raise ValueError("--out %s holds files this tool did not make (%s): give an empty or new folder"
+                         % (out, ", ".join(sorted(os.listdir(out))[:3])))
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, MARKER), "w") as f:
+        f.write("made by perseus sim (host_tools/sim_run.py); it replaces only its own files here\n")
+    # the simulated arm's card and records are ours: a fresh arm every time
+    if os.path.isdir(os.path.join(out, "rig")):
+        shutil.rmtree(os.path.join(out, "rig"))
+
+
+def serve(out, binary, tcp_port):
+    arm = SimArm(os.path.join(out, "rig"), binary=binary, tcp_port=tcp_port)
+    try:
+        arm.start()
+    except SimError as e:
+        log("FAILED: %s" % e)
+        return 1
+    try:
+        print("simulated arm ready: --host %s --key-file %s" % (arm.address, arm.key_file))
+        print("  export PERSEUS_HOST=%s PERSEUS_KEY_FILE=%s" % (arm.address, arm.key_file))
+        print("  then: perseus status, perseus push FILE --run, perseus watch ...  (Ctrl-C stops the arm)",
+              flush=True)
+        while arm.fw.poll() is None and arm.emu.poll() is None:
+            time.sleep(0.5)
+        log("FAILED: the simulated arm stopped (firmware %s, emulator %s)" % (arm.fw.poll(), arm.emu.poll()))
+        return 1
+    except KeyboardInterrupt:
+        log("stopping the simulated arm")
+        return 0
+    finally:
+        arm.stop()
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="sim_run.py", description="run the push maneuver in simulation")
     p.add_argument("--build", default=os.path.join(ROOT, "build", "native"))
     p.add_argument("--out", default=os.path.join(ROOT, "sim_out"))
     p.add_argument("--preset", choices=("push", "swing"), default="push")
     p.add_argument("--mode", choices=("smooth", "step"), default="smooth")
+    p.add_argument("--serve", action="store_true", help="keep a simulated arm running to practise on")
+    p.add_argument("--tcp-port", type=int, default=0, help="--serve: the arm's TCP port (default: a free one)")
     a = p.parse_args(argv)
 
-    import rig
-    out = os.path.abspath(a.out)
-    os.makedirs(out, exist_ok=True)
-    for f in os.listdir(out):
-        path = os.path.join(out, f)
-        if os.path.isfile(path):
-            os.remove(path)
     binary = os.path.join(a.build, "perseus-native")
+    if not os.path.exists(binary):
+        log("error: %s is not built: run `make native` (or give --build DIR)" % binary)
+        return 2
+    out = os.path.abspath(a.out)
+    try:
+        claim_out(out)
+    except OSError as e:
+        log("error: --out %s: %s" % (out, e.strerror or e))
+        return 2
+    except ValueError as e:
+        log("error: %s" % e)
+        return 2
+    if a.serve:
+        return serve(out, binary, a.tcp_port)
     traj_path = os.path.join(out, "%s.ptj" % a.preset)
 
     log("generating the %s maneuver" % a.preset)
@@ -199,15 +254,19 @@ def main(argv=None):
         return 1
     traj = trj.read(traj_path)
 
-    r = rig.Rig(os.path.join(out, "rig"), binary=binary)
+    r = SimArm(os.path.join(out, "rig"), binary=binary)
     ok = False
     try:
         log("starting the emulated chain (4 x XH430-W210-R at 1 Mbps) and perseus-native")
-        r.start()
-        log("firmware up: TCP port %d, control period %d us" % (r.fw.port, r.fw.period_us))
+        try:
+            r.start()
+        except SimError as e:
+            log("FAILED: %s" % e)
+            return 1
+        log("firmware up: TCP port %d" % r.port)
         log("uploading and running over TCP (authenticated)")
         pushed = []
-        rc = run_tool([os.path.join(HERE, "push_traj.py"), traj_path, "--host", "127.0.0.1:%d" % r.fw.port,
+        rc = run_tool([os.path.join(HERE, "push_traj.py"), traj_path, "--host", r.address,
                        "--key-file", r.key_file, "--name", a.preset.upper(), "--run", "--mode", a.mode,
                        "--log-out", os.path.join(out, "device_log.csv"), "--quiet"], 180, pushed)
         ok = rc == 0
