@@ -82,3 +82,26 @@ def test_check_with_a_bad_config_is_not_safe(tmp_path, run_gen):
     assert rc != 0 and "SAFE" not in out.split("\n")[0], out
     for key in ("contrl_hz", "bus_baud", "joint_limit_deg", "link_key"):
         assert key in err + out
+
+
+def test_config_new_writes_a_file_the_device_takes_and_its_key(tmp_path, capsys):
+    from perseus.cli import main
+    cfg = tmp_path / "PERSEUS.CFG"
+    assert main(["config", "new", "-o", str(cfg)]) == 0
+    key = (tmp_path / "PERSEUS.key").read_text().strip()
+    assert len(key) == 64 and ("link_key = %s" % key) in cfg.read_text()
+    assert os.stat(tmp_path / "PERSEUS.key").st_mode & 0o777 == 0o600
+    assert main(["config", "check", str(cfg)]) == 0
+    out = capsys.readouterr().out
+    assert "device's verdict" in out and ": ok" in out
+    assert main(["config", "new", "-o", str(cfg)]) == 2        # never over an existing file
+    assert (tmp_path / "PERSEUS.key").read_text().strip() == key
+
+
+def test_config_check_gives_the_devices_refusals(tmp_path, capsys):
+    from perseus.cli import main
+    cfg = tmp_path / "bad.cfg"
+    cfg.write_text(CORPUS["four_mistakes"])
+    assert main(["config", "check", str(cfg)]) == 1
+    out = capsys.readouterr().out
+    assert "REFUSED: 4 entries" in out and "contrl_hz" in out
