@@ -162,27 +162,24 @@ def analyse(traj, series, writes, gripper_offset=1024):
 
 
 def plot(path, traj, series, t0, title, t_from=None):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
-    names = ("R0", "R1", "R2", "gripper")
+    """The emulator's record in degrees: goal and present per channel, the
+    planned curve, and the tracking error (perseus.plot.plot_goal_present)."""
+    import numpy as np
+    from perseus import plot as pplot
+    grid = sorted({r[0] for r in series.get(1, []) if t_from is None or r[0] >= t_from})
+    goal = np.full((len(grid), 4), np.nan)
+    present = np.full((len(grid), 4), np.nan)
     for c, i in enumerate((1, 2, 3, 4)):
-        ax = axes[c]
-        off = 1024 if c == 3 else 0
         rows = [r for r in series.get(i, []) if t_from is None or r[0] >= t_from]
-        ts = [r[0] - t0 for r in rows]
-        ax.plot(ts, [r[1] - off for r in rows], label="commanded (goal)", lw=1.2)
-        ax.plot(ts, [r[2] - off for r in rows], label="actual (present)", lw=1.0, ls="--")
-        ax.plot([t / 1000.0 for t in traj.t_ms], [g[c] for g in traj.counts], "o", ms=3, label="waypoints")
-        ax.set_ylabel("%s (counts)" % names[c])
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("time from the trajectory's start (s)")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        if not rows or not grid:
+            continue
+        off = 1024 if c == 3 else 0     # the gripper's Homing Offset: bus counts to file counts
+        ts = [r[0] for r in rows]
+        goal[:, c] = np.interp(grid, ts, [r[1] - off for r in rows])
+        present[:, c] = np.interp(grid, ts, [r[2] - off for r in rows])
+    tq = np.linspace(0, traj.t_ms[-1], 600)
+    return pplot.plot_goal_present(path, title, np.asarray(grid) - t0, goal, present,
+                                   (tq / 1000.0, traj.curve(tq)))
 
 
 def claim_out(out):
