@@ -63,6 +63,8 @@ def parse_args(argv):
     p.add_argument("--run", action="store_true", help="run it after the upload and follow it to the end")
     p.add_argument("--mode", choices=("smooth", "step"), default="smooth", help="run mode (default smooth)")
     p.add_argument("--log-out", help="with --run: save the arm's log of the run as CSV here")
+    p.add_argument("--live", nargs="?", const=8765, type=int, metavar="PORT",
+                   help="with --run: serve the run live to Foxglove on ws://127.0.0.1:PORT (default 8765)")
     p.add_argument("--interval-ms", type=int, default=200,
                    help="legacy files: time between states for the local check (default 200, as the arm)")
     p.add_argument("--timeout", type=float, default=None,
@@ -70,8 +72,8 @@ def parse_args(argv):
     p.add_argument("--no-check", action="store_true", help="skip the local check (the arm still checks)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     a = p.parse_args(argv)
-    if a.log_out and not a.run:
-        raise UsageError("--log-out needs --run")
+    if (a.log_out or a.live is not None) and not a.run:
+        raise UsageError("--log-out and --live need --run")
     if len(a.files) > 1 and (a.name or a.run):
         raise UsageError("--name and --run take one FILE (%d given)" % len(a.files))
     if a.interval_ms <= 0:
@@ -140,8 +142,9 @@ def fields(text):
             for m in re.finditer(r'(\w+)=(?:"([^"]*)"|(\S+))', text)}
 
 
-def follow_run(link, name, timeout, quiet):
-    """Wait for the run's end event; returns (how, fields). Ctrl-C stops the arm."""
+def follow_run(link, name, timeout, quiet, on_line=None):
+    """Wait for the run's end event; returns (how, fields). Ctrl-C stops the arm.
+    on_line(event), if given, sees every telemetry line and event first."""
     deadline = time.monotonic() + timeout
     planned = None
     while True:
@@ -156,6 +159,8 @@ def follow_run(link, name, timeout, quiet):
             link.command("stop")
             deadline = time.monotonic() + 5.0
             continue
+        if ev is not None and on_line is not None:
+            on_line(ev)
         if ev is None or ev.telemetry:
             continue
         text = ev.text
@@ -279,6 +284,13 @@ def main(argv=None):
             if not a.run:
                 return EXIT_OK
             name = uploads[0][1]
+            live = None
+            if a.live is not None:
+                from perseus.cli import watch
+                server, scene = watch.start_foxglove("127.0.0.1", a.live)
+                live = watch.LiveFeed(scene)
+                link.command("watch on")
+                print("foxglove: open ws://127.0.0.1:%d in Foxglove" % server.port, flush=True)
             try:
                 started = link.command("run %s %s" % (name, a.mode))
             except LinkError as e:
@@ -287,7 +299,11 @@ def main(argv=None):
             print("arm: %s" % started.text)
             planned_ms = int(fields(started.text).get("planned_ms", "0"))
             timeout = a.timeout if a.timeout else planned_ms / 1000.0 + 60.0
-            how, info, _ = follow_run(link, name, timeout, a.quiet)
+            try:
+                how, info, _ = follow_run(link, name, timeout, a.quiet, live.feed if live else None)
+            finally:
+                if live is not None:
+                    server.stop()
             print("arm: run %s: %s" % (how, " ".join("%s=%s" % kv for kv in info.items())))
             if a.log_out and info.get("log", "").startswith("R"):
                 from perseus.cli.arm import fetch_log
