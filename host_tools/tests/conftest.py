@@ -1,15 +1,8 @@
-"""Shared fixtures of the host-tool tests: the perseus package on sys.path and
-an in-process runner for gen_traj.py."""
-import os
-import sys
-
+"""Shared fixtures of the host-tool tests: an in-process runner for
+gen_traj.py (the package is installed into .venv by make: pip install -e .)."""
 import pytest
 
-HOST_TOOLS = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if HOST_TOOLS not in sys.path:
-    sys.path.insert(0, HOST_TOOLS)
-
-import gen_traj  # noqa: E402
+import gen_traj
 
 
 @pytest.fixture

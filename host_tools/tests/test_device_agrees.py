@@ -20,7 +20,6 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.join(ROOT, "host_tools"))
 
 from perseus import check as chk          # noqa: E402
 from perseus import trajectory as trj     # noqa: E402

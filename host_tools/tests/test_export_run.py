@@ -13,7 +13,6 @@ import pytest
 from mcap.reader import make_reader
 
 HOST = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, HOST)
 
 import export_run  # noqa: E402
 from perseus import kinematics, runlog, units, urdf  # noqa: E402

@@ -7,7 +7,6 @@ import sys
 
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "flash_fixtures"))
 from flash_helpers import flash, write_image, due_image  # noqa: E402
 
 

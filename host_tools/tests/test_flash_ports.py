@@ -6,7 +6,6 @@ import tty
 
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "flash_fixtures"))
 from flash_helpers import (flash, port_info, programming, native, set_ports,  # noqa: E402
                            install_fake_bossac, FakeClock)
 

@@ -9,7 +9,6 @@ import tty
 
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "flash_fixtures"))
 from flash_helpers import (flash, HOST_TOOLS, write_image, programming, native,  # noqa: E402
                            set_ports, install_fake_bossac, read_log)
 

@@ -12,7 +12,6 @@ import zlib
 
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 from perseus import link  # noqa: E402
 from perseus.link import Link, LinkError, LinkTimeout, LinkClosed  # noqa: E402
 

@@ -9,8 +9,6 @@ import serial.tools.list_ports_common
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 HOST_TOOLS = os.path.dirname(os.path.dirname(HERE))
-if HOST_TOOLS not in sys.path:
-    sys.path.insert(0, HOST_TOOLS)
 
 import flash  # noqa: E402  (host_tools/flash.py)
 

@@ -1,0 +1,67 @@
+"""The one `perseus` command (issue 24 §2): every sub-command listed with a
+purpose, each --help with examples and exit codes, a typo answered with the
+nearest command, a bare command that needs arguments printing its usage; the
+console script installed; no tool patching sys.path."""
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from perseus.cli import COMMANDS, main
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+WANTED = ("gen check plot push run stop status logs get-log watch export predict analyse sim flash "
+          "config").split()
+
+
+def test_help_lists_every_subcommand_with_its_purpose(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for name in WANTED:
+        assert re.search(r"^  %s\s+\S.*$" % re.escape(name), out, re.M), name
+    assert set(COMMANDS) == set(WANTED)
+
+
+@pytest.mark.parametrize("name", WANTED)
+def test_each_help_has_examples_and_exit_codes(name, capsys):
+    assert main([name, "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "examples:" in out and "perseus %s" % name in out.split("examples:")[1]
+    assert "exit codes" in out
+    assert "usage:" in out
+
+
+def test_a_typo_suggests_the_nearest_command(capsys):
+    assert main(["chek"]) == 2
+    assert "did you mean `check`?" in capsys.readouterr().err
+    assert main(["get-lgo"]) == 2
+    assert "get-log" in capsys.readouterr().err
+
+
+def test_a_bare_command_prints_its_usage(capsys):
+    assert main(["gen"]) == 2
+    out = capsys.readouterr().out
+    assert out.count("\n") > 10 and "--preset" in out and "examples:" in out
+
+
+def test_the_console_script_is_installed():
+    exe = os.path.join(os.path.dirname(sys.executable), "perseus")
+    assert os.path.exists(exe), "make installs the package: pip install -e ."
+    p = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "get-log" in p.stdout
+
+
+def test_no_tool_patches_sys_path():
+    tracked = subprocess.run(["git", "-C", ROOT, "ls-files", "host_tools"], capture_output=True,
+                             text=True).stdout.split()
+    offenders = [f for f in tracked if f.endswith(".py") and
+                 "sys.path.insert" in open(os.path.join(ROOT, f)).read()]
+    assert not offenders, offenders
+
+
+def test_sim_does_not_import_from_the_tests():
+    src = open(os.path.join(ROOT, "host_tools", "sim_run.py")).read()
+    assert "tests_hil_sim" not in src.replace("tests_hil_sim/xh430", "")
+    assert "import rig" not in src
