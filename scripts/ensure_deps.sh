@@ -17,6 +17,7 @@ packages=(
   libstdc++-arm-none-eabi-dev libstdc++-arm-none-eabi-newlib  # its C++ headers (<atomic>, ...) and libstdc++
   clang libclang-rt-14-dev                       # libFuzzer targets (Debian 12's clang is 14)
   python3 python3-venv                           # host tools and Python suites (.venv)
+  bossa-cli                                      # bossac: flash.py's command line meets the real tool
 )
 # make bench (tools/bench.py) needs nothing more: its ARM emulator count
 # uses arm-none-eabi-objdump (above); its Python packages are in requirements.txt.

@@ -241,12 +241,14 @@ def test_script_reports_a_missing_board(tmp_path):
     assert r.stdout.count("OK:") == 0
 
 
-@pytest.mark.skipif(shutil.which("bossac") is None, reason="real bossac not installed")
 def test_real_bossac_accepts_the_command_line(board, monkeypatch, capsys):
     # The installed bossac parses our arguments (no "extra arguments found")
     # and, finding no SAM-BA on the pty, says so: mapped to a clear error.
+    # It runs in make test, never skips: bossa-cli is in scripts/ensure_deps.sh.
     monkeypatch.setenv("PATH", os.environ["PATH"].split(os.pathsep, 1)[1])
     real = shutil.which("bossac")
+    if real is None:
+        pytest.fail("bossac is not installed: run scripts/ensure_deps.sh (Debian package bossa-cli)")
     assert flash.main([board.image, "--bossac", real, "--timeout", "30"]) == flash.EXIT_BOSSAC
     err = capsys.readouterr().err
     assert "no SAM-BA bootloader on " + board.port in err
