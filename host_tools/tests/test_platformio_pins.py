@@ -111,3 +111,44 @@ def test_due_build_and_the_m3_images_share_link_time_optimisation():
     cflags = re.search(r"^CXXFLAGS=\((.*?)\)\s*$", script, re.M | re.S).group(1).split()
     assert '"${LTOFLAGS[@]}"' in cflags
     assert re.search(r'^"\$CXX" .*-flto', script, re.M), "the m3 image links with -flto"
+
+
+# --- the native test env as a lab machine's PlatformIO runs it (issue 24 §10) ---
+
+def _std(flags):
+    m = re.findall(r"-std=(?:gnu|c)\+\+(\d+)", flags)
+    return int(m[-1]) if m else None
+
+
+def _values(text):
+    return [v.strip() for v in re.split(r"[,\n]", text or "") if v.strip()]
+
+
+def test_the_native_googletest_builds_with_the_native_standard():
+    cp = ini()
+    native = cp["env:native"]
+    assert native.get("test_framework") == "googletest"
+    std = _std(native.get("build_flags", "").replace("${env.build_flags}", cp["env"]["build_flags"]))
+    pins = [d for d in _values(native.get("lib_deps")) if d.startswith("google/googletest")]
+    assert pins, "no googletest pin: PlatformIO fetches google/googletest@^1.17.0 (C++17)"
+    m = re.match(r"^google/googletest@(\d+)\.(\d+)\.(\d+)$", pins[0])
+    assert m, "googletest pin %r is not one exact version" % pins[0]
+    needs = 11 if (int(m.group(1)), int(m.group(2))) <= (1, 12) else 14 if int(m.group(2)) < 17 else 17
+    assert std is not None and std >= needs, "googletest %s needs C++%d, the native env builds C++%s" % (
+        pins[0], needs, std)
+
+
+def test_the_tests_are_listed_only_under_native():
+    cp = ini()
+    assert _values(cp["env:due"].get("test_ignore")) == ["*"], "the due env would run the suites with Unity"
+
+
+def test_test_ignore_names_exactly_the_folders_that_are_not_tests():
+    cp = ini()
+    ignored = set(_values(cp["env:native"].get("test_ignore")))
+    tests_dir = os.path.join(ROOT, cp["platformio"]["test_dir"])
+    folders = {d for d in os.listdir(tests_dir) if os.path.isdir(os.path.join(tests_dir, d))}
+    assert not ignored - folders, "test_ignore names folders that do not exist: %s" % sorted(ignored - folders)
+    assert not {d for d in ignored if d.startswith("test_")}, "test_ignore hides a suite"
+    helpers = {d for d in folders if not d.startswith("test_")}
+    assert helpers == ignored, "not ignored, not a suite: %s" % sorted(helpers - ignored)
