@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """PERSEUS trajectory tool: generate, check and plot arm trajectories.
 
-  gen_traj.py [gen] --preset push -o push.ptrj            generate (smooth timing)
+  gen_traj.py [gen] --preset push -o push.ptj            generate (smooth timing)
   gen_traj.py --r0 45:0 --r1 -90:0 --r2 45:0 --states 11 --gripper closed \\
               --gripper-change 0.085 --duration 2 --timing linear --legacy -o push2.txt
   gen_traj.py --preset push --timing linear --legacy --for step -o push.txt   the lab's push
-  gen_traj.py --maneuver maneuvers/wave.man -o wave.ptrj --plot wave.png
+  gen_traj.py --maneuver maneuvers/reach.man -o reach.ptj --plot reach.png
   gen_traj.py check FILE [--json] [--interval-ms 200 | --duration S] [--for step]
   gen_traj.py plot FILE -o FILE.png
   gen_traj.py workspace -o ws.png

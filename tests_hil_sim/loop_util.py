@@ -60,7 +60,7 @@ def preset(name):
     if name not in _cache:
         d = tempfile.mkdtemp(prefix="loop-traj-")
         try:
-            out = os.path.join(d, name + ".ptrj")
+            out = os.path.join(d, name + ".ptj")
             p = subprocess.run([sys.executable, GEN_TRAJ, "--preset", name, "-o", out],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                universal_newlines=True, timeout=120)

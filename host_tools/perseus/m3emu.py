@@ -878,7 +878,7 @@ def upload_figures(b, nbytes, waypoints):
             "setup_stack": max([c.stack for c in setup] or [0])}
 
 
-# --- host_tools/bench.py's part "m3cpu" -------------------------------------------------
+# --- tools/bench.py's part "m3cpu" -------------------------------------------------
 
 def bench_rows(Row, cycles=2000, waypoints=1024, log=None):
     """The bench table's rows: worst control cycle (Fast Sync Read and the

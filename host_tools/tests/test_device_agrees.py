@@ -117,7 +117,7 @@ def test_random_trajectories_judged_alike(tmp_path):
     paths, trajs = [], []
     for k in range(300):
         t = random_trajectory(rng)
-        p = str(tmp_path / ("r%03d.ptrj" % k))
+        p = str(tmp_path / ("r%03d.ptj" % k))
         with open(p, "w") as f:
             f.write(trj.write_ptrj(t))
         paths.append(p)
@@ -186,7 +186,7 @@ def test_random_trajectories_judged_alike_with_a_configured_geometry(tmp_path, c
     paths, trajs = [], []
     for k in range(120):
         t = random_trajectory(rng)
-        p = str(tmp_path / ("g%03d.ptrj" % k))
+        p = str(tmp_path / ("g%03d.ptj" % k))
         with open(p, "w") as f:
             f.write(trj.write_ptrj(t))
         paths.append(p)

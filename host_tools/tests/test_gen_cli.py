@@ -19,7 +19,7 @@ PUSH_FLAGS = ["--r0", "45:0", "--r1", "-90:0", "--r2", "45:0", "--states", "11",
 # --- generation -----------------------------------------------------------------
 
 def test_preset_push_written_and_rechecked(run_gen, tmp_path):
-    out = tmp_path / "push.ptrj"
+    out = tmp_path / "push.ptj"
     rc, so, _ = run_gen("--preset", "push", "-o", out)
     assert rc == 0 and "SAFE" in so and out.exists()
     t = trj.read(str(out))
@@ -136,7 +136,7 @@ def test_for_step_agrees_with_the_device(run_gen, tmp_path, label, flags):
 
 
 def test_unsafe_generation_leaves_existing_file_alone(run_gen, tmp_path):
-    out = tmp_path / "x.ptrj"
+    out = tmp_path / "x.ptj"
     out.write_text("old")
     rc, so, _ = run_gen("--r0", "0:100", "--r1", "0:0", "--r2", "0:0", "--gripper", "open",
                         "--duration", "5", "-o", out)
@@ -168,7 +168,7 @@ def test_generate_with_plot(run_gen, tmp_path):
 
 @pytest.mark.parametrize("name", ["push", "swing", "reach"])
 def test_example_maneuvers_are_safe(run_gen, tmp_path, name):
-    out = tmp_path / f"{name}.ptrj"
+    out = tmp_path / f"{name}.ptj"
     rc, so, _ = run_gen("--maneuver", os.path.join(MANEUVERS, f"{name}.man"), "-o", out)
     assert rc == 0, so
     assert trj.read(str(out)).name == name
@@ -191,7 +191,7 @@ def test_check_legacy_timing_flags(run_gen, tmp_path):
 # --- check / plot / workspace ------------------------------------------------------
 
 def test_check_unsafe_lists_everything_and_json(run_gen, tmp_path, ptrj_text):
-    f = tmp_path / "bad.ptrj"
+    f = tmp_path / "bad.ptj"
     f.write_text(ptrj_text([(0, 1000, 2048, 2048, 1), (100, 3100, 2048, 2048, 1)]))
     rc, so, _ = run_gen("check", f, "--json")
     d = json.loads(so)
@@ -202,19 +202,19 @@ def test_check_unsafe_lists_everything_and_json(run_gen, tmp_path, ptrj_text):
 
 
 def test_check_bad_file_exit_2_with_line(run_gen, tmp_path, ptrj_text):
-    f = tmp_path / "bad.ptrj"
+    f = tmp_path / "bad.ptj"
     f.write_text(ptrj_text([(0, 2048, 2048, 2048, 1), (100, 2048, "x", 2048, 1)]))
     rc, so, se = run_gen("check", f)
     assert rc == 2 and f"{f}:6:" in se and "R1" in se and "Traceback" not in se
 
 
 def test_check_missing_file(run_gen, tmp_path):
-    rc, _, se = run_gen("check", tmp_path / "none.ptrj")
+    rc, _, se = run_gen("check", tmp_path / "none.ptj")
     assert rc == 2 and "cannot read" in se
 
 
 def test_plot_and_workspace(run_gen, tmp_path):
-    src = tmp_path / "s.ptrj"
+    src = tmp_path / "s.ptj"
     run_gen("--preset", "swing", "-o", src)
     png = tmp_path / "s.png"
     assert run_gen("plot", src, "-o", png)[0] == 0
@@ -258,7 +258,7 @@ def test_workspace_excludes_keep_out_poses():
     (["--gripper-change", "0.2", "--gripper-change-at", "0.1"], "--gripper-change"),
 ])
 def test_bad_flag(run_gen, tmp_path, args, flag):
-    out = tmp_path / "o.ptrj"
+    out = tmp_path / "o.ptj"
     base = [a for a in PUSH_FLAGS]
     rc, so, se = run_gen(*base, *args, "-o", out)
     assert rc == 2, (so, se)
@@ -290,7 +290,7 @@ def test_real_process_exit_codes_no_traceback(tmp_path):
     exe = [sys.executable, os.path.join(HOST, "gen_traj.py")]
     p = subprocess.run(exe + ["--states", "two"], capture_output=True, text=True)
     assert p.returncode == 2 and "Traceback" not in p.stderr and "--states" in p.stderr
-    f = tmp_path / "w.ptrj"
+    f = tmp_path / "w.ptj"
     p = subprocess.run(exe + ["--preset", "push", "-o", str(f)], capture_output=True, text=True)
     assert p.returncode == 0 and f.exists()
     p = subprocess.run(exe + ["check", str(f), "--json"], capture_output=True, text=True)
@@ -344,7 +344,7 @@ def test_incomplete_maneuver_file(text, word):
 def test_bad_maneuver_file_through_the_cli(run_gen, tmp_path):
     f = tmp_path / "m.man"
     f.write_text(GOOD_MAN.replace("pose 1 10 10 10", "pose 1 10 10 ten"))
-    out = tmp_path / "o.ptrj"
+    out = tmp_path / "o.ptj"
     rc, _, se = run_gen("--maneuver", f, "-o", out)
     assert rc == 2 and f"{f}:4:" in se and not out.exists()
     f.write_bytes(b"gripper open\n\xff\xfe\n")
@@ -357,7 +357,7 @@ def test_bad_maneuver_file_through_the_cli(run_gen, tmp_path):
 def test_good_maneuver_file_with_comments_and_overrides(run_gen, tmp_path):
     f = tmp_path / "m.man"
     f.write_text("# test\n" + GOOD_MAN + "  # trailing\n")
-    out = tmp_path / "m.ptrj"
+    out = tmp_path / "m.ptj"
     rc, _, _ = run_gen("--maneuver", f, "--timing", "linear", "--states", "5", "-o", out)
     t = trj.read(str(out))
     assert rc == 0 and t.n == 5 and t.t_ms == [0, 250, 500, 750, 1000]

@@ -332,7 +332,7 @@ def test_upload_checks_name_and_size_locally():
     a, b = socket.socketpair()
     arm = Link.from_socket(a, timeout=0.2)
     with pytest.raises(LinkError, match="not 1-8 characters"):
-        arm.upload("push.ptrj", b"x")
+        arm.upload("push.ptj", b"x")
     with pytest.raises(LinkError, match="not 1-8 characters"):
         arm.upload("ABCDEFGHI", b"x")
     with pytest.raises(LinkError, match="0 bytes"):

@@ -57,7 +57,7 @@ def test_no_tool_patches_sys_path():
     tracked = subprocess.run(["git", "-C", ROOT, "ls-files", "host_tools"], capture_output=True,
                              text=True).stdout.split()
     offenders = [f for f in tracked if f.endswith(".py") and
-                 "sys.path.insert" in open(os.path.join(ROOT, f)).read()]
+                 "sys.path" + ".insert" in open(os.path.join(ROOT, f)).read()]
     assert not offenders, offenders
 
 

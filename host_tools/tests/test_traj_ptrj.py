@@ -49,7 +49,7 @@ def test_write_read_round_trip():
 
 
 def test_read_from_path_and_bytes(tmp_path):
-    p = tmp_path / "push.ptrj"
+    p = tmp_path / "push.ptj"
     p.write_text(GOOD)
     assert trj.read(str(p)).counts == trj.read(p).counts == trj.read(GOOD.encode()).counts
     assert trj.read(str(p)).source == str(p)
@@ -57,7 +57,7 @@ def test_read_from_path_and_bytes(tmp_path):
 
 def test_missing_file_is_a_clear_error(tmp_path):
     with pytest.raises(FileFormatError, match="cannot read"):
-        trj.read(str(tmp_path / "nope.ptrj"))
+        trj.read(str(tmp_path / "nope.ptj"))
 
 
 # --- lines ---------------------------------------------------------------

@@ -71,7 +71,7 @@ def main(argv=None):
     sub = p.add_subparsers(dest="what", metavar="check|new")
     c = sub.add_parser("check", help="the device's verdict on a configuration file")
     c.add_argument("file")
-    c.add_argument("--build", help="the native build with tools/config_check (default build/native)")
+    c.add_argument("--build", help="the native build holding the config_check tool (default build/native)")
     n = sub.add_parser("new", help="a new commented configuration with a fresh key and its key file")
     n.add_argument("-o", "--output", required=True, metavar="PERSEUS.CFG")
     n.add_argument("--key-file", help="where the key goes (default: beside it, .key)")
