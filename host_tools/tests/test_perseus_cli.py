@@ -65,3 +65,11 @@ def test_sim_does_not_import_from_the_tests():
     src = open(os.path.join(ROOT, "host_tools", "sim_run.py")).read()
     assert "tests_hil_sim" not in src.replace("tests_hil_sim/xh430", "")
     assert "import rig" not in src
+
+
+def test_the_readme_quick_start_uses_perseus_commands():
+    readme = open(os.path.join(ROOT, "README.md")).read()
+    quick = readme.split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    used = re.findall(r"(?:^|; )perseus ([a-z-]+)", quick, re.M)
+    assert len(used) >= 15
+    assert not [c for c in used if c not in COMMANDS]
