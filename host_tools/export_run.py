@@ -50,12 +50,11 @@ import json
 import math
 import os
 import sys
-import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-from perseus import runlog, units, urdf                     # noqa: E402
+from perseus import files, runlog, units, urdf              # noqa: E402
 from perseus.errors import FileFormatError, InputError, PerseusError  # noqa: E402
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 2, 3
@@ -77,7 +76,8 @@ SAMPLE_SCHEMA = {
         "present_counts": {"type": "object"},
         "goal_deg": {"type": "object"},
         "present_deg": {"type": "object"},
-        "error_counts": {"type": "object", "description": "goal - present"},
+        "error_counts": {"type": "object", "description": "goal - present (null: no goal sent yet)"},
+        "error_deg": {"type": "object", "description": "goal - present, degrees (the tracking error)"},
         "health": {"type": "integer", "description": "bit i: channel i replied"},
         "sent": {"type": "integer", "description": "1: the goals went out this cycle (newer logs only)"},
     },
@@ -103,7 +103,26 @@ def parser():
                    help="the run's result, if known (the log itself does not say finished/stopped)")
     p.add_argument("--allow-gaps", action="store_true",
                    help="export a log with missing samples (dropped on a slow card) instead of refusing it")
+    p.add_argument("--start-time", metavar="UTC", type=start_time,
+                   help="the run's real start (ISO 8601, e.g. 2026-12-24T14:05:00Z, or Unix seconds): "
+                        "messages are stamped with real time instead of from 0")
     return p
+
+
+def start_time(text):
+    """Nanoseconds since the Unix epoch of an ISO 8601 time or a number of seconds."""
+    import datetime
+    try:
+        return int(round(float(text) * 1e9))
+    except ValueError:
+        pass
+    try:
+        d = datetime.datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        raise argparse.ArgumentTypeError("%r is not an ISO 8601 time or Unix seconds" % text)
+    if d.tzinfo is None:
+        d = d.replace(tzinfo=datetime.timezone.utc)
+    return int(round(d.timestamp() * 1e9))
 
 
 # --- FSS pose samples -----------------------------------------------------------
@@ -189,23 +208,39 @@ def read_pose_file(path):
 
 # --- the MCAP -------------------------------------------------------------------
 
+_T0_NS = [0]   # --start-time: the run's real start; 0: the log's own time line from 0
+
+
 def _ns(ms):
-    return int(round(ms * 1e6))
+    return _T0_NS[0] + int(round(ms * 1e6))
 
 
 def _deg(ch, count):
     return units.count_to_deg(ch, count)
 
 
-def sample_message(log, row, run_ms):
+def goal_sent_from(log):
+    """Index of the first row whose goals went out: before it the goals are no
+    position (a log's first sample holds 0 counts, -180 deg, that were never sent).
+    Logs without the `sent` column: the first row with a goal other than all zeros."""
+    for i, r in enumerate(log.rows):
+        if (r["sent"] == 1) if log.has_sent else any(r["goal_" + k] for k in COUNT_KEYS):
+            return i
+    return len(log.rows)
+
+
+def sample_message(log, row, run_ms, goal_sent=True):
     goal = {COUNT_KEYS[c]: row["goal_" + COUNT_KEYS[c]] for c in range(4)}
     pres = {COUNT_KEYS[c]: row["present_" + COUNT_KEYS[c]] for c in range(4)}
+    gdeg = {k: _deg(c, goal[k]) for c, k in enumerate(COUNT_KEYS)}
+    pdeg = {k: _deg(c, pres[k]) for c, k in enumerate(COUNT_KEYS)}
     msg = {"run_ms": run_ms, "t_ms": row["t_ms"], "cycle": row["cycle"], "phase": row["phase"],
            "phase_name": runlog.PHASES[row["phase"]],
            "goal_counts": goal, "present_counts": pres,
-           "goal_deg": {k: _deg(c, goal[k]) for c, k in enumerate(COUNT_KEYS)},
-           "present_deg": {k: _deg(c, pres[k]) for c, k in enumerate(COUNT_KEYS)},
-           "error_counts": {k: goal[k] - pres[k] for k in COUNT_KEYS},
+           "goal_deg": gdeg if goal_sent else {k: None for k in COUNT_KEYS},
+           "present_deg": pdeg,
+           "error_counts": {k: goal[k] - pres[k] if goal_sent else None for k in COUNT_KEYS},
+           "error_deg": {k: round(gdeg[k] - pdeg[k], 4) if goal_sent else None for k in COUNT_KEYS},
            "health": row["health"]}
     if log.has_sent:
         msg["sent"] = row["sent"]
@@ -271,20 +306,31 @@ def write_mcap(path, log, poses, pose_t0_ms, meta, prediction_meta, urdf_xml):
                                     color=fm.Color(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]))
             entities.append(fm.SceneEntity(timestamp=ts(0.0), frame_id=frame, id=frame, frame_locked=True,
                                            cubes=[cube]))
-        model_ch.log(fm.SceneUpdate(entities=entities), log_time=0)
+        model_ch.log(fm.SceneUpdate(entities=entities), log_time=_ns(0.0))
         count("/arm/model")
+        # the URDF where Foxglove's 3D panel loads it: a URDF layer with source "topic"
+        # (it does not read an MCAP attachment)
+        from perseus.armscene import DESCRIPTION_SCHEMA
+        desc_ch = foxglove.Channel("/robot_description", schema=DESCRIPTION_SCHEMA, context=ctx)
+        desc_ch.log({"data": urdf_xml}, log_time=_ns(0.0))
+        count("/robot_description")
         times = log.run_ms(float(meta["period_ms"]))
+        first_sent = goal_sent_from(log)
 
-        for row, t in zip(log.rows, times):
+        for k_row, (row, t) in enumerate(zip(log.rows, times)):
             stamp, ns = ts(t), _ns(t)
-            sample_ch.log(sample_message(log, row, t), log_time=ns)
+            sent = k_row >= first_sent
+            sample_ch.log(sample_message(log, row, t, sent), log_time=ns)
             count("/perseus/sample")
             for ch, kind in ((goal_ch, "goal_"), (pres_ch, "present_")):
+                if kind == "goal_" and not sent:
+                    continue
                 joints = [fm.JointState(name=CHANNEL_NAMES[c],
                                         position=math.radians(_deg(c, row[kind + COUNT_KEYS[c]])))
                           for c in range(4)]
                 ch.log(fm.JointStates(timestamp=stamp, joints=joints), log_time=ns)
-            count("/arm/joint_goal")
+            if sent:
+                count("/arm/joint_goal")
             count("/arm/joint_present")
             angles = [math.radians(_deg(c, row["present_" + COUNT_KEYS[c]])) for c in range(3)]
             transforms = []
@@ -320,12 +366,7 @@ def write_mcap(path, log, poses, pose_t0_ms, meta, prediction_meta, urdf_xml):
 
 
 def _write_text_atomic(path, text):
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".export_run.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.chmod(tmp, 0o644)  # mkstemp makes it private; the URDF is for any viewer
-    os.replace(tmp, path)
+    files.write_atomic(path, text)   # the user's umask
 
 
 def export(args):
@@ -350,8 +391,11 @@ def export(args):
     period = log.period_ms()
     times = log.run_ms(period)
     result = args.result or log.result()
+    _T0_NS[0] = args.start_time or 0
     urdf_file = os.path.splitext(out)[0] + ".urdf"
     meta = metadata(log, result, period, args, urdf_file)
+    from perseus import layout
+    _write_text_atomic(os.path.splitext(out)[0] + ".layout.json", layout.arm_layout_json())
     urdf_xml = urdf.urdf_text()
     _write_text_atomic(urdf_file, urdf_xml)
     tmp = out + ".part"

@@ -182,6 +182,27 @@ def plot(path, traj, series, t0, title, t_from=None):
                                    (tq / 1000.0, traj.curve(tq)))
 
 
+def fss_pose_file(device_log, path, scenario="rail", coast_s=18.0, max_samples=2000):
+    """The FSS pose over time (t from the trajectory phase's start, x, y, yaw of the
+    base) that the dynamics model predicts from the logged joints, as export_run's
+    JSON; its path, or None (and why) if the prediction failed."""
+    try:
+        import json
+        from perseus.dynamics.runlog import read_runlog
+        from perseus.dynamics.simulate import Drive, simulate
+        res = simulate(Drive.from_runlog(read_runlog(device_log)), scenario, coast_s)
+        step = max(1, len(res.t) // max_samples)
+        series = {"t": [round(float(x), 6) for x in res.t[::step]]}
+        for k, key in enumerate(("x", "y", "yaw")):
+            series[key] = [round(float(v), 7) for v in res.v1[::step, k]]
+        with open(path, "w") as f:
+            json.dump({"scenario": scenario, "fss_pose": series}, f)
+        return path
+    except Exception as exc:   # the prediction must not fail `make sim`
+        log("note: no FSS motion in the MCAP: the prediction failed (%s: %s)" % (type(exc).__name__, exc))
+        return None
+
+
 def claim_out(out):
     """Makes out the tool's own folder, or raises ValueError for a folder it did not make."""
     if os.path.isdir(out) and os.listdir(out) and not os.path.exists(os.path.join(out, MARKER)):
@@ -276,9 +297,12 @@ def main(argv=None):
         ok = False
     if not ok:
         return 1
-    # the run for Foxglove: sim_out/run.mcap (host_tools/export_run.py)
+    # the run for Foxglove: sim_out/run.mcap (host_tools/export_run.py), with the
+    # FSS motion predicted from the joints the device logged
+    pose = fss_pose_file(os.path.join(out, "device_log.csv"), os.path.join(out, "fss_pose.json"))
     if run_tool([os.path.join(HERE, "export_run.py"), os.path.join(out, "device_log.csv"),
-                 "--result", "finished", "-o", os.path.join(out, "run.mcap")], 120) != 0:
+                 "--result", "finished", "-o", os.path.join(out, "run.mcap")]
+                + (["--fss-pose", pose] if pose else []), 120) != 0:
         log("FAILED: export_run.py could not export the device log")
         return 1
 

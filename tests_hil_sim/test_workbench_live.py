@@ -6,6 +6,7 @@ subscribes and decodes what comes (JSON and protobuf) while the arm moves;
 run's log into the file every tool reads (issue 24 §1, §4)."""
 import base64
 import json
+import re
 import struct
 import threading
 import time
@@ -138,6 +139,11 @@ def test_push_replace_logs_and_get_log(arm, tmp_path, run_gen, capsys):
     log = runlog.read(str(out))
     assert log.log_name == "R00001" and log.trajectory == "SWING" and log.end is not None
     assert perseus(["get-log", "R00001", "-o", str(out)]) == 2         # never over a file
-    assert perseus(["export", str(out), "-o", str(tmp_path / "run.mcap")]) == 0
+    # make sim's MCAP: the FSS motion predicted from the logged joints, as a time series
+    import sim_run
+    pose = sim_run.fss_pose_file(str(out), str(tmp_path / "fss_pose.json"), coast_s=2.0)
+    assert pose, "the FSS prediction failed"
+    assert perseus(["export", str(out), "-o", str(tmp_path / "run.mcap"), "--fss-pose", pose]) == 0
+    assert re.search(r"/fss/pose (\d{3,})", capsys.readouterr().out), "no FSS pose time series in the MCAP"
     assert perseus(["status"]) == 0
     assert "deg" in capsys.readouterr().out

@@ -16,7 +16,8 @@ import math
 from . import units, urdf
 
 CHANNEL_NAMES = ("R0", "R1", "R2", "GRIP")
-DESCRIPTION_SCHEMA = {"type": "object", "properties": {"data": {"type": "string"}}}
+DESCRIPTION_SCHEMA = {"title": "perseus.RobotDescription", "type": "object",
+                      "properties": {"data": {"type": "string", "description": "the URDF"}}}
 LIVE_SCHEMA = {
     "type": "object", "title": "perseus.LiveSample",
     "properties": {

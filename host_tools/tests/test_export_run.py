@@ -23,7 +23,8 @@ ARM_TOPICS = {"/perseus/sample": ("perseus.RunSample", "jsonschema", "json"),
               "/arm/joint_goal": ("foxglove.JointStates", "protobuf", "protobuf"),
               "/arm/joint_present": ("foxglove.JointStates", "protobuf", "protobuf"),
               "/tf": ("foxglove.FrameTransforms", "protobuf", "protobuf"),
-              "/arm/model": ("foxglove.SceneUpdate", "protobuf", "protobuf")}
+              "/arm/model": ("foxglove.SceneUpdate", "protobuf", "protobuf"),
+              "/robot_description": ("perseus.RobotDescription", "jsonschema", "json")}
 PER_ROW = ("/perseus/sample", "/arm/joint_goal", "/arm/joint_present", "/tf")
 FSS_TOPICS = {"/fss/pose": ("foxglove.PoseInFrame", "protobuf", "protobuf"),
               "/tf_fss": ("foxglove.FrameTransforms", "protobuf", "protobuf")}
@@ -82,15 +83,25 @@ def test_channels_schemas_counts_and_times_match_the_log(tmp_path, sent):
     assert p.returncode == 0, p.stderr
     topics, counts, msgs, meta, att = read_mcap(out)
     assert topics == ARM_TOPICS
-    assert counts == dict({t: len(rows) for t in PER_ROW}, **{"/arm/model": 1})
+    # goals before the first one sent are no position: no JointStates for them
+    first = next(i for i, r in enumerate(rows) if (r[12] == 1 if sent else any(r[3:7])))
+    want = dict({t: len(rows) for t in PER_ROW}, **{"/arm/model": 1, "/robot_description": 1})
+    want["/arm/joint_goal"] = len(rows) - first
+    assert counts == want
     assert msgs["/arm/model"][0].log_time == 0
     # one time line: t_ms inside a phase, the cycles times the period across phase changes
     want_ms = [10.0 * r[1] for r in rows]
     for topic in PER_ROW:
-        assert [m.log_time for m in msgs[topic]] == [int(t * 1e6) for t in want_ms], topic
+        ms = want_ms[first:] if topic == "/arm/joint_goal" else want_ms
+        assert [m.log_time for m in msgs[topic]] == [int(t * 1e6) for t in ms], topic
     # every row's values, counts and degrees
-    for m, r in zip(msgs["/perseus/sample"], rows):
+    for k, (m, r) in enumerate(zip(msgs["/perseus/sample"], rows)):
         d = json.loads(m.data)
+        if k < first:
+            assert d["goal_deg"]["r0"] is None and d["error_deg"]["r0"] is None
+            continue
+        assert d["error_deg"]["r0"] == pytest.approx(units.joint_count_to_deg(r[3]) - units.joint_count_to_deg(r[7]),
+                                                     abs=1e-3)
         assert (d["t_ms"], d["cycle"], d["phase"]) == tuple(r[:3])
         assert [d["goal_counts"][k] for k in ("r0", "r1", "r2", "grip")] == r[3:7]
         assert [d["present_counts"][k] for k in ("r0", "r1", "r2", "grip")] == r[7:11]
@@ -283,3 +294,25 @@ def test_bad_prediction_is_a_clear_error(tmp_path):
     pf.write_text("{not json")
     p, _ = export(tmp_path, text, "--prediction", pf)
     assert p.returncode == 2 and "not JSON" in p.stderr
+
+
+def test_the_first_unsent_goal_the_urdf_topic_the_layout_and_real_time(tmp_path):
+    """issue 24 §5: the log's first sample holds goals 0 (-pi rad) never sent; the
+    URDF is on a topic the 3D panel loads; a layout opens the arm, joints and the
+    tracking error; --start-time stamps real time."""
+    text, rows = make_log(sent=True)
+    lines = text.split("\n")
+    first_row = lines.index(",".join(str(v) for v in rows[0]))
+    lines[first_row] = ",".join(str(v) for v in rows[0][:3] + [0, 0, 0, 0] + rows[0][7:12] + [0])
+    p, out = export(tmp_path, "\n".join(lines), "--start-time", "2026-12-24T14:05:00Z")
+    assert p.returncode == 0, p.stderr
+    _, counts, msgs, _, _ = read_mcap(out)
+    from foxglove import messages as fm  # noqa: F401  (the schemas are protobuf: check no -pi goal)
+    t0 = 1798121100 * 10**9
+    assert msgs["/arm/joint_present"][0].log_time == t0
+    assert all(m.log_time >= t0 + 10**7 for m in msgs["/arm/joint_goal"])   # not the row at t = 0
+    desc = json.loads(msgs["/robot_description"][0].data)
+    assert desc["data"].lstrip().startswith("<?xml") or "<robot" in desc["data"]
+    lay = json.loads((tmp_path / "run.layout.json").read_text())
+    text_lay = json.dumps(lay)
+    assert '"topic": "/robot_description"' in text_lay and "error_deg" in text_lay and "present_deg" in text_lay
