@@ -147,3 +147,32 @@ def test_push_replace_logs_and_get_log(arm, tmp_path, run_gen, capsys):
     assert re.search(r"/fss/pose (\d{3,})", capsys.readouterr().out), "no FSS pose time series in the MCAP"
     assert perseus(["status"]) == 0
     assert "deg" in capsys.readouterr().out
+
+
+def test_sim_serve_keeps_an_arm_to_practise_on(tmp_path):
+    """`perseus sim --serve` prints the address and key file of a running simulated
+    arm; the other commands work against it; Ctrl-C stops it (issue 24 §4)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    exe = os.path.join(os.path.dirname(sys.executable), "perseus")
+    proc = subprocess.Popen([exe, "sim", "--serve", "--out", str(tmp_path / "serve")], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        host = key = None
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and host is None:
+            line = proc.stdout.readline()
+            m = re.search(r"--host (\S+) --key-file (\S+)", line)
+            if m:
+                host, key = m.groups()
+        assert host, "no address printed"
+        env = dict(os.environ, PERSEUS_HOST=host, PERSEUS_KEY_FILE=key)
+        st = subprocess.run([exe, "status"], capture_output=True, text=True, env=env, timeout=30)
+        assert st.returncode == 0 and "chain online" in st.stdout, st.stdout + st.stderr
+        assert subprocess.run([exe, "stop"], capture_output=True, text=True, env=env, timeout=30).returncode == 0
+    finally:
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(30)
+    assert rc == 0

@@ -118,15 +118,15 @@ def readable_status(lines):
                 try:
                     return "%+7.1f deg" % units.count_to_deg(ch, int(f[key]))
                 except (KeyError, ValueError):
-                    return "    ?     "
+                    return "%-11s" % f.get(key, "?")   # e.g. goal=none: nothing sent yet
             out.append("  %-7s present %s  goal %s  reply %-3s misses %s%s" % (
                 name, deg("present"), deg("goal"), f.get("reply", "?"), f.get("misses", "?"),
                 "  ERROR %s" % f["error"] if f.get("error") not in (None, "", "0", "none") else ""))
         elif line.startswith("board="):
             f = kv(line)
-            out.append("arm: %s, chain %s at %s baud, torque %s, job %s" % (
-                f.get("board", "?"), f.get("chain", "?"), f.get("baud", "?"), f.get("torque", "?"),
-                f.get("job", "?")))
+            out.append("arm: %s (firmware %s), chain %s at %s baud, torque %s, running: %s" % (
+                f.get("board", "?"), f.get("version", "?"), f.get("chain", "?"), f.get("baud", "?"),
+                f.get("torque", "?"), {"no": "nothing"}.get(f.get("job", "?"), f.get("job", "?"))))
         elif line.startswith("phase="):
             f = kv(line)
             out.append("control: phase %s, %s Hz, worst cycle %s us" % (
