@@ -73,6 +73,14 @@ def _call(fn, argv):
 
 
 def main(argv=None):
+    try:
+        return _main(argv)
+    except BrokenPipeError:   # `perseus ... | head`: the reader left, nothing is wrong
+        sys.stderr.close()
+        return 0
+
+
+def _main(argv):
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(usage())
