@@ -217,7 +217,7 @@ def claim_out(out):
 
 
 def serve(out, binary, tcp_port):
-    arm = SimArm(os.path.join(out, "rig"), binary=binary, tcp_port=tcp_port)
+    arm = SimArm(os.path.join(out, "rig"), binary=binary, tcp_port=tcp_port, record=False)
     try:
         arm.start()
     except SimError as e:

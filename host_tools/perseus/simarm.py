@@ -36,7 +36,7 @@ def default_binary():
 class SimArm(object):
     """start() / stop(); address, key_file, record_path once started."""
 
-    def __init__(self, workdir, binary=None, baud=1000000, control_hz=100, tcp_port=0):
+    def __init__(self, workdir, binary=None, baud=1000000, control_hz=100, tcp_port=0, record=True):
         self.workdir = os.path.abspath(workdir)
         self.binary = binary or default_binary()
         self.baud = baud
@@ -45,7 +45,8 @@ class SimArm(object):
         self.key = secrets.token_bytes(32)
         self.key_file = os.path.join(self.workdir, "link.key")
         self.card = os.path.join(self.workdir, "card")
-        self.record_path = os.path.join(self.workdir, "emulator.csv")
+        # the emulator keeps its record in memory until it stops: off for a long --serve
+        self.record_path = os.path.join(self.workdir, "emulator.csv") if record else None
         self.emu = self.fw = None
         self.port = None
         self.fw_lines = []
@@ -60,8 +61,9 @@ class SimArm(object):
             raise SimError("%s is not built: run `make native` (or give --build DIR)" % self.binary)
         os.makedirs(self.card, exist_ok=True)
         link = os.path.join(self.workdir, "bus")
-        cmd = [sys.executable, EMULATOR, "--link", link, "--ids", "1,2,3,4", "--baud", str(self.baud),
-               "--record", self.record_path]
+        cmd = [sys.executable, EMULATOR, "--link", link, "--ids", "1,2,3,4", "--baud", str(self.baud)]
+        if self.record_path:
+            cmd += ["--record", self.record_path]
         for i, p in sorted(POSITIONS.items()):
             cmd += ["--position", "%d:%d" % (i, p)]
         self.emu = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
