@@ -146,8 +146,11 @@ def _log_exports_as_mcap(link, log_name, n_rows, tmp_path):
         s = r.get_summary()
         counts = {s.channels[c].topic: n for c, n in s.statistics.channel_message_counts.items()}
         meta = {m.name: m.metadata for m in r.iter_metadata()}
-    assert counts == dict({t: n_rows for t in ("/perseus/sample", "/arm/joint_goal", "/arm/joint_present", "/tf")},
-                          **{"/arm/model": 1})
+    # goals go out from the first row with sent=1: before it there is no goal to show
+    rows = [l.split(",") for l in reply.data if l[:1].isdigit()]
+    unsent = next(i for i, r in enumerate(rows) if r[-1] == "1")
+    assert counts == dict({t: n_rows for t in ("/perseus/sample", "/arm/joint_present", "/tf")},
+                          **{"/arm/model": 1, "/robot_description": 1, "/arm/joint_goal": n_rows - unsent})
     assert meta["perseus-run"]["log_name"] == log_name
     assert meta["perseus-run"]["firmware_version"] == version
 
