@@ -14,11 +14,13 @@ all: native
 deps: $(VENV)/.stamp
 	@scripts/ensure_deps.sh
 
-$(VENV)/.stamp: requirements.txt
+# the host tools go in editable (pyproject.toml): .venv/bin/perseus runs this tree
+$(VENV)/.stamp: requirements.txt pyproject.toml
 	@scripts/ensure_deps.sh
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -r requirements.txt
+	$(PY) -m pip install -q -e .
 	@touch $@
 
 $(BUILD)/build.ninja: CMakeLists.txt
@@ -67,10 +69,10 @@ sim: native
 CAMPAIGN ?= 20
 SOAK     ?= 0
 bench: native
-	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) $(BENCH_ARGS)
+	$(PY) tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) $(BENCH_ARGS)
 
 bench-full: native
-	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 $(BENCH_ARGS)
+	$(PY) tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 $(BENCH_ARGS)
 
 clean:
 	rm -rf build

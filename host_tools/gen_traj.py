@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """PERSEUS trajectory tool: generate, check and plot arm trajectories.
 
-  gen_traj.py [gen] --preset push -o push.ptrj            generate (smooth timing)
+  gen_traj.py [gen] --preset push -o push.ptj            generate (smooth timing)
   gen_traj.py --r0 45:0 --r1 -90:0 --r2 45:0 --states 11 --gripper closed \\
               --gripper-change 0.085 --duration 2 --timing linear --legacy -o push2.txt
   gen_traj.py --preset push --timing linear --legacy --for step -o push.txt   the lab's push
-  gen_traj.py --maneuver maneuvers/wave.man -o wave.ptrj --plot wave.png
+  gen_traj.py --maneuver maneuvers/reach.man -o reach.ptj --plot reach.png
   gen_traj.py check FILE [--json] [--interval-ms 200 | --duration S] [--for step]
   gen_traj.py plot FILE -o FILE.png
   gen_traj.py workspace -o ws.png
@@ -36,11 +36,10 @@ import json
 import math
 import os
 import sys
-import tempfile
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from perseus import check as chk                      # noqa: E402
+from perseus import files                             # noqa: E402
 from perseus import maneuver as man                   # noqa: E402
 from perseus import trajectory as trj                 # noqa: E402
 from perseus.errors import InputError, PerseusError   # noqa: E402
@@ -303,15 +302,9 @@ def build_maneuver(a):
 
 def _write_atomic(path, text):
     """Write via a temporary file, so a failure leaves no partial file."""
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".gen_traj.")
     try:
-        with os.fdopen(fd, "w", newline="\n") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
+        files.write_atomic(path, text)   # the user's umask, not mkstemp's 0600
     except OSError as e:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
         raise InputError("-o", f"cannot write {path}: {e.strerror}") from None
 
 

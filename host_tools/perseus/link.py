@@ -21,7 +21,7 @@ import zlib
 
 from .errors import PerseusError
 
-NAME_RE = re.compile(r"[A-Za-z0-9_-]{1,8}\Z")
+NAME_RE = re.compile(r"[A-Za-z0-9_-]{1,8}\Z")  # the device stores names upper case (store_name.h)
 KEY_BYTES = 32
 MAX_LINE = 120  # the device's command line limit, without the line end
 DEFAULT_TIMEOUT = 5.0
@@ -134,6 +134,11 @@ def udp_stop(host, port, timeout=1.0, every=0.1):
             if answer.startswith("ok stopped"):
                 return answer
             raise LinkError("udp", f"unexpected answer to a UDP stop: {answer!r}")
+
+
+def stored_name(name):
+    """The name as the device stores it (case-insensitive: upper case)."""
+    return check_name(name).upper()
 
 
 def check_name(name):

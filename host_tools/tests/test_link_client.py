@@ -12,7 +12,6 @@ import zlib
 
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 from perseus import link  # noqa: E402
 from perseus.link import Link, LinkError, LinkTimeout, LinkClosed  # noqa: E402
 
@@ -333,7 +332,7 @@ def test_upload_checks_name_and_size_locally():
     a, b = socket.socketpair()
     arm = Link.from_socket(a, timeout=0.2)
     with pytest.raises(LinkError, match="not 1-8 characters"):
-        arm.upload("push.ptrj", b"x")
+        arm.upload("push.ptj", b"x")
     with pytest.raises(LinkError, match="not 1-8 characters"):
         arm.upload("ABCDEFGHI", b"x")
     with pytest.raises(LinkError, match="0 bytes"):
