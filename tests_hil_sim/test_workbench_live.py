@@ -171,7 +171,8 @@ def test_sim_serve_keeps_an_arm_to_practise_on(tmp_path):
         env = dict(os.environ, PERSEUS_HOST=host, PERSEUS_KEY_FILE=key)
         st = subprocess.run([exe, "status"], capture_output=True, text=True, env=env, timeout=30)
         assert st.returncode == 0 and "chain online" in st.stdout, st.stdout + st.stderr
-        assert subprocess.run([exe, "stop"], capture_output=True, text=True, env=env, timeout=30).returncode == 0
+        sp = subprocess.run([exe, "stop"], capture_output=True, text=True, env=env, timeout=30)
+        assert sp.returncode == 0 and "stopped" in sp.stdout and "(udp)" in sp.stdout, sp.stdout + sp.stderr
     finally:
         proc.send_signal(signal.SIGINT)
         rc = proc.wait(30)

@@ -12,7 +12,7 @@ import sys
 from .. import runlog, units
 from ..errors import PerseusError
 from ..files import write_atomic
-from ..link import Link, LinkError, LinkTimeout, parse_key
+from ..link import Link, LinkError, LinkTimeout, parse_key, udp_stop
 
 EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
 DEFAULT_TCP_PORT = 7777
@@ -151,7 +151,17 @@ def status_main(argv):
 
 def stop_main(argv):
     def go(argv):
-        a = parser("stop", "Stop the arm now: `stop` is always accepted, no key needed.", key=False).parse_args(argv)
+        a = parser("stop", "Stop the arm now: `stop` is always accepted, no key needed. Over the network\n"
+                   "it goes as a UDP datagram first (no other client can keep it out: docs/host-link.md),\n"
+                   "repeated until the arm answers, then over TCP if UDP got no answer.",
+                   key=False).parse_args(argv)
+        host = a.host or (None if a.port else os.environ.get("PERSEUS_HOST"))
+        if host:
+            try:
+                print("arm: %s (udp)" % udp_stop(*split_host(host), timeout=1.5)[3:])
+                return EXIT_OK
+            except LinkError as e:
+                print("perseus stop: %s; trying TCP" % e.text, file=sys.stderr)
         with connect(a, need_key=False) as link:
             print("arm: %s" % link.command("stop").text)
         return EXIT_OK
