@@ -6,7 +6,7 @@
               --gripper-change 0.085 --duration 2 --timing linear --legacy -o push2.txt
   gen_traj.py --preset push --timing linear --legacy --for step -o push.txt   the lab's push
   gen_traj.py --maneuver maneuvers/wave.man -o wave.ptrj --plot wave.png
-  gen_traj.py check FILE [--json] [--interval-ms 200 | --duration S] [--for step]
+  gen_traj.py check FILE [--json] [--interval-ms 200 | --duration S] [--for step] [--no-torque]
   gen_traj.py plot FILE -o FILE.png
   gen_traj.py workspace -o ws.png
 
@@ -195,6 +195,65 @@ def mode_note(traj, mode, skipped, waived):
     return note
 
 
+def torque_fraction(text):
+    """A fraction 0 < f <= 1."""
+    v = _number(text, "fraction 0..1")
+    if not 0 < v <= 1:
+        raise argparse.ArgumentTypeError(f"expected a fraction 0 < f <= 1, got {text!r}")
+    return v
+
+
+# The default share of the servo's curve a fitted plan may use. The torque check is
+# the plan's inverse dynamics; the servo's position loop lags it (stiffness 30 N m/rad,
+# damping 0.5 N m s/rad: carrying the FSS through a held rail, damping ratio about
+# 0.04), so the simulated servo saturates above about 45 % (swing preset: planned at
+# 69 % of the curve, R2 at its limit for 3.5 s in `predict.py --scenario rail`; 51 %,
+# 1.3 s; 40 %, never). 40 % leaves the lag its room.
+TORQUE_FIT_DEFAULT = 0.4
+
+
+def _torque_flag(p):
+    """--no-torque."""
+    p.add_argument("--no-torque", action="store_true",
+                   help="leave out the torque check (inverse dynamics against the servo's "
+                        "torque-speed curve; host-side only, the device has no such check)")
+
+
+def torque_report(traj, a, mode):
+    """The torque check of traj for a smooth run (None: not applicable or --no-torque).
+
+    In step mode the servo's own profile generator sets the motion (as fast as it can,
+    saturating), so there is no planned motion to check."""
+    if a.no_torque or mode == "step":
+        return None
+    from perseus.dynamics.torque import torque_check
+    return torque_check(traj)
+
+
+def _scaled(m, k):
+    """A copy of maneuver m with every pose and timed gripper change k times later."""
+    import copy
+    out = copy.deepcopy(m)
+    for pose in out.poses:
+        pose.t *= k
+    for c in out.changes:
+        if c.time_s is not None:
+            c.time_s *= k
+    return out
+
+
+def fit_maneuver(m, fraction, a):
+    """(maneuver, scale, TorqueReport): m retimed (never faster) so that every joint
+    stays under `fraction` of the servo's curve."""
+    from perseus.dynamics.torque import fit_scale
+    try:
+        k, rep = fit_scale(lambda k: man.generate(_scaled(m, k), max_speed=a.max_speed,
+                                                  max_accel=a.max_accel), fraction)
+    except ValueError as e:
+        raise InputError("--fit-torque", str(e)) from None
+    return (_scaled(m, k) if k != 1.0 else m), k, rep
+
+
 def _legacy_timing_flags(p):
     """How to time a legacy file."""
     g = p.add_mutually_exclusive_group()
@@ -236,7 +295,15 @@ def gen_parser():
     p.add_argument("--print", action="store_true", dest="print_file",
                    help="print the generated file to stdout (report to stderr)")
     p.add_argument("--json", action="store_true", help="report as JSON")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--fit-torque", type=torque_fraction, default=None, metavar="F",
+                   help="retime (only ever slower) so every joint stays under fraction F of the "
+                        "servo's torque-speed curve (default %.1f for smooth timing)"
+                        % TORQUE_FIT_DEFAULT)
+    g.add_argument("--no-fit", action="store_true",
+                   help="keep the maneuver's own timing (the torque check still applies)")
     _mode_flag(p)
+    _torque_flag(p)
     _limit_flags(p)
     return p
 
@@ -315,7 +382,8 @@ def _write_atomic(path, text):
         raise InputError("-o", f"cannot write {path}: {e.strerror}") from None
 
 
-def _emit_report(traj, violations, as_json, stream, mode="smooth", skipped=(), waived=()):
+def _emit_report(traj, violations, as_json, stream, mode="smooth", skipped=(), waived=(), torque=None,
+                 fit_note=None):
     """Print the report, text or JSON, naming the run mode it was checked for."""
     note = mode_note(traj, mode, skipped, waived)
     if as_json:
@@ -323,11 +391,20 @@ def _emit_report(traj, violations, as_json, stream, mode="smooth", skipped=(), w
         d["mode"] = mode
         d["not_checked"] = list(skipped)
         d["not_for_smooth"] = [v.to_dict() for v in waived]
+        d["torque"] = None if torque is None else torque.to_dict()
+        if fit_note:
+            d["retimed"] = fit_note
         if note:
             d["note"] = note
         print(json.dumps(d, indent=1), file=stream)
     else:
+        if fit_note:
+            print(fit_note, file=stream)
         print(chk.report(traj, violations), file=stream)
+        if torque is not None:
+            print(torque.text(), file=stream)
+        elif mode == "step":
+            print("torque: not checked for a step run (the servo's own profile sets the motion)", file=stream)
         if note:
             print(note, file=stream)
 
@@ -340,6 +417,21 @@ def cmd_generate(argv):
     if a.output and a.plot and os.path.abspath(a.output) == os.path.abspath(a.plot):
         raise InputError("--plot", "must not be the same file as -o")
     m = build_maneuver(a)
+    if a.fit_torque is not None and (a.legacy or a.run_mode == "step" or a.no_torque):
+        raise InputError("--fit-torque", "retimes a timed file for a smooth run: not with --legacy "
+                         "(the device times it), --for step or --no-torque")
+    fit_note = None
+    fraction = a.fit_torque if a.fit_torque is not None else TORQUE_FIT_DEFAULT
+    # by default a smooth-timed maneuver is fitted; linear timing (the original's) is kept
+    # as it is unless --fit-torque asks
+    if not (a.no_fit or a.legacy or a.run_mode == "step" or a.no_torque) and \
+            (a.fit_torque is not None or m.timing == "smooth"):
+        m2, k, _ = fit_maneuver(m, fraction, a)
+        if k != 1.0:
+            fit_note = ("retimed for the servos: %.3f s -> %.3f s (x%.2f), the fastest timing that keeps "
+                        "every joint under %.0f %% of the torque-speed curve"
+                        % (m.duration, m2.duration, k, 100 * fraction))
+        m = m2
     traj = man.generate(m, max_speed=a.max_speed, max_accel=a.max_accel)
     checked = traj
     if a.legacy:
@@ -347,9 +439,15 @@ def cmd_generate(argv):
                                  ids=traj.ids, name=traj.name, legacy=True,
                                  source=traj.source)
     violations, skipped, waived = check_for_mode(checked, _limits(a), a.run_mode)
+    torque = torque_report(checked, a, a.run_mode)
+    if torque is not None:
+        violations += chk.torque_violations(checked, torque)
+        if not a.legacy:
+            from perseus.dynamics.torque import torque_comment
+            traj.comments = list(traj.comments) + [torque_comment(torque, traj)]
     text = trj.write_legacy(traj) if a.legacy else trj.write_ptrj(traj)
     report_stream = sys.stderr if a.print_file else sys.stdout
-    _emit_report(checked, violations, a.json, report_stream, a.run_mode, skipped, waived)
+    _emit_report(checked, violations, a.json, report_stream, a.run_mode, skipped, waived, torque, fit_note)
     if a.print_file:
         sys.stdout.write(text)
     if a.plot:
@@ -375,13 +473,21 @@ def cmd_check(argv):
     p.add_argument("--json", action="store_true")
     _legacy_timing_flags(p)
     _mode_flag(p)
+    _torque_flag(p)
     _limit_flags(p)
     a = p.parse_args(argv)
     traj = trj.read(a.file, interval_ms=a.interval_ms,
                     duration_ms=None if a.duration is None else a.duration * 1000,
                     source=a.file)
     v, skipped, waived = check_for_mode(traj, _limits(a), a.run_mode)
-    _emit_report(traj, v, a.json, sys.stdout, a.run_mode, skipped, waived)
+    torque = torque_report(traj, a, a.run_mode)
+    if torque is not None:
+        v += chk.torque_violations(traj, torque)
+    _emit_report(traj, v, a.json, sys.stdout, a.run_mode, skipped, waived, torque)
+    if torque is not None and not a.json:
+        line = chk.torque_line_status(traj)
+        if line:
+            print(line)
     return EXIT_UNSAFE if v else EXIT_SAFE
 
 

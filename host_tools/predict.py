@@ -108,12 +108,19 @@ def run(a, out=None):
         animate(pic, a.animate, params)
     if a.json:
         out.write(json.dumps(res.to_json()) + "\n")
+        for w in res.saturation_warnings():
+            print("predict.py: " + w, file=sys.stderr)
         return 0
     src = ("run log %s (%s)" % (a.from_log, log.mode)) if log else ("trajectory %s (%s mode)" % (a.traj, res.mode))
     if a.scenario == "toro":
-        src = "the thesis' TORO model (Appendix D/E, Table 3 initial state; TRAJ not used)"
+        src = "the thesis' TORO model (Appendix D/E; TRAJ not used)"
     print("scenario %s, %s, coast %.1f s" % (a.scenario, src, a.coast), file=out)
+    print("assumptions:", file=out)
+    for line in res.assumptions:
+        print("  - " + line, file=out)
     print(table_text(res), file=out)
+    for w in res.saturation_warnings():
+        print(w, file=out)
     if res.release_s is not None:
         print("gripper released the %s at %.3f s, last contact at %.3f s" % (
             "rail" if a.scenario == "rail" else "other FSS", res.release_s, res.contact_lost_s), file=out)

@@ -297,3 +297,37 @@ def report_dict(traj, violations):
     return {"source": traj.source, "waypoints": traj.n, "duration_ms": traj.duration_ms,
             "legacy": traj.legacy, "safe": not violations,
             "violations": [v.to_dict() for v in violations]}
+
+
+def torque_violations(traj, torque):
+    """Violations ("torque") of a TorqueReport (perseus.dynamics.torque): one per joint
+    beyond the servo's torque-speed curve, at the time of its worst excess."""
+    out = []
+    t = traj.times_s()
+    for j in torque.joints:
+        if j.worst_fraction <= 1.0:
+            continue
+        k = int(min(max(np.searchsorted(t, j.worst_t_s, side="right") - 1, 0), max(traj.n - 2, 0)))
+        out.append(Violation("torque", f"{j.joint} needs {j.worst_required_nm:.2f} N m at "
+                                       f"t = {j.worst_t_s:.3f} s ({j.worst_setting}); the servo gives "
+                                       f"{j.worst_available_nm:.2f} N m at that speed "
+                                       f"({100 * j.worst_fraction:.0f} % of its curve): INFEASIBLE",
+                             k, segment=traj.n > 1, line=traj.line_of(k), channel=j.joint,
+                             t_ms=j.worst_t_s * 1000.0, value=j.worst_required_nm,
+                             limit=j.worst_available_nm))
+    return out
+
+
+def torque_line_status(traj):
+    """What the file's own '# torque-check' comment line says and whether it is for
+    these waypoints (None if the file has no such line)."""
+    from .dynamics.torque import COMMENT_TAG, waypoint_crc
+    for c in traj.comments:
+        if c.startswith(COMMENT_TAG):
+            words = c.split()
+            crc = words[words.index("crc") + 1] if "crc" in words[:-1] else None
+            if crc != "%08x" % waypoint_crc(traj):
+                return (f"the file's '{COMMENT_TAG}' line is not for these waypoints (crc {crc}, "
+                        f"the waypoints give {waypoint_crc(traj):08x}): it was edited after generation")
+            return f"the file's '{COMMENT_TAG}' line matches its waypoints: {c}"
+    return None

@@ -30,9 +30,10 @@ def test_preset_push_written_and_rechecked(run_gen, tmp_path):
 
 def test_flags_equal_the_preset(run_gen, tmp_path):
     a, b = tmp_path / "a.txt", tmp_path / "b.txt"
-    run_gen("--preset", "swing", "--timing", "linear", "--legacy", "-o", a)
+    # --no-torque: the original's swing is beyond the servos (torque check), the point here is the flags
+    run_gen("--preset", "swing", "--timing", "linear", "--legacy", "--no-torque", "-o", a)
     run_gen("--r0", "0:30", "--r1", "0:30", "--r2", "0:30", "--gripper", "closed",
-            "--duration", "1.5", "--timing", "linear", "--legacy", "-o", b)
+            "--duration", "1.5", "--timing", "linear", "--legacy", "--no-torque", "-o", b)
     assert a.read_text() == b.read_text()
     assert len(a.read_text().split()) == 44
 
@@ -129,7 +130,8 @@ def test_for_step_agrees_with_the_device(run_gen, tmp_path, label, flags):
     """gen_traj's verdict for each mode is the device's for `run NAME <mode>` (its own TrajSink)."""
     printed = tmp_path / "f.txt"
     for mode in ("step", "smooth"):
-        rc, so, se = run_gen(*flags, "--timing", "linear", "--legacy", "--for", mode, "--print")
+        # --no-torque: the device has no torque check (host-side only); its rules are compared here
+        rc, so, se = run_gen(*flags, "--timing", "linear", "--legacy", "--for", mode, "--print", "--no-torque")
         assert rc in (0, 1), se
         printed.write_text(so)
         assert device_accepts(printed, mode) == (rc == 0), "%s, %s: gen_traj rc %d\n%s" % (label, mode, rc, se)
@@ -147,14 +149,14 @@ def test_unsafe_generation_leaves_existing_file_alone(run_gen, tmp_path):
 def test_legacy_checked_at_the_device_interval(run_gen, tmp_path):
     # the swing spaced 200 ms apart (device default) is safe, 10 ms apart is not
     out = tmp_path / "s.txt"
-    assert run_gen("--preset", "swing", "--timing", "linear", "--legacy", "-o", out)[0] == 0
+    assert run_gen("--preset", "swing", "--timing", "linear", "--legacy", "--no-torque", "-o", out)[0] == 0
     rc, so, _ = run_gen("--preset", "swing", "--timing", "linear", "--legacy",
                         "--interval-ms", "10", "-o", tmp_path / "t.txt")
     assert rc == 1 and "speed" in so
 
 
 def test_json_report_and_limit_flags(run_gen):
-    rc, so, _ = run_gen("--preset", "swing", "--max-speed", "300", "--json")
+    rc, so, _ = run_gen("--preset", "swing", "--max-speed", "300", "--json", "--no-torque")
     d = json.loads(so)
     assert rc == 1 and d["safe"] is False
     assert {v["check"] for v in d["violations"]} == {"speed"}
@@ -183,7 +185,7 @@ def test_check_legacy_timing_flags(run_gen, tmp_path):
     f = tmp_path / "l.txt"
     # N = 3: R0 and R1 hold at 2048, R2 goes 2048 3072 2048, the gripper holds at 1
     f.write_text(" ".join(["2048"] * 6 + ["2048", "3072", "2048"] + ["1"] * 3))
-    assert run_gen("check", f, "--interval-ms", "1000")[0] == 0
+    assert run_gen("check", f, "--interval-ms", "1000", "--no-torque")[0] == 0
     rc, so, _ = run_gen("check", f, "--duration", "0.4")
     assert rc == 1 and "speed" in so and "R2" in so
 

@@ -268,7 +268,8 @@ def test_json_shape(capsys, push_path):
     lines = out.strip().splitlines()
     assert len(lines) == 1
     obj = json.loads(lines[0])
-    assert list(obj) == ["scenario", "phases", "total"]
+    assert list(obj) == ["scenario", "assumptions", "phases", "total", "saturation"]
+    assert any("servo" in a for a in obj["assumptions"])
     assert obj["scenario"] == "rail"
     assert [p["name"] for p in obj["phases"]] == ["actuation", "coast"]
     for p in obj["phases"]:
@@ -300,6 +301,11 @@ def test_toro_scenario_cli(capsys, push_path):
     assert rc == 0, err
     obj = json.loads(out)
     assert obj["phases"][0]["com_dx_m"] == pytest.approx(0.062, rel=0.05)
+    # the reading that reproduces Table 7 is said, in --json and in the text (issue 22 §2)
+    said = " | ".join(obj["assumptions"])
+    assert "0.5 times Table 3" in said and "torques none" in said and "coast restarted" in said
+    rc, out, err = run_cli(capsys, push_path, "--scenario", "toro")
+    assert "Table 3 initial state" not in out and "0.5 times Table 3's" in out and "coast restarted" in out
 
 
 def test_bad_input_not_a_trajectory(capsys, tmp_path):

@@ -43,8 +43,22 @@ def toro_result(coast_s=None, params=None, options=None):
                  com=np.concatenate(coms), joints=np.concatenate(js), actuation_end_s=float(phases[0][1][-1]),
                  phases=rows, total=total)
     res.toro_options = o
+    res.assumptions = toro_assumptions(o)
     res.wall_s = time.perf_counter() - started
     return res
+
+
+def toro_assumptions(o):
+    """The reading of the thesis the toro run uses, in words: its figures depend on it."""
+    out = ["the thesis' TORO model (Appendix D/E), not the trajectory: TRAJ is only read",
+           "initial joint rates %s Table 3's" % ("as" if o.rate_scale == 1.0 else "%g times" % o.rate_scale),
+           "joint torques %s" % ("Appendix E's 0.75 N m on every joint" if o.torques else
+                                 "none (Appendix E's 0.75 N m not applied)"),
+           "kinematics %s" % ("as printed in Appendix D" if o.kinematics == "thesis" else "consistent")]
+    if o.coast_reset:
+        out.append("coast restarted with the joints at zero and at rest (Table 7's note); the total is "
+                   "the sum of the phases")
+    return out
 
 
 def toro_in_world(res):

@@ -23,8 +23,9 @@ from typing import List, Optional
 import numpy as np
 
 from .. import units
-from .model import CONTACT_SCENARIOS, SCENARIOS, build_model
+from .model import CONTACT_SCENARIOS, INTEGRATOR, SCENARIOS, TIMESTEP_S, build_model
 from .params import load_params
+from .torque import available_torque
 
 CONTROL_PERIOD_S = 0.010       # the firmware's control cycle at control_hz 100 (docs/configuration.md)
 STEP_TOLERANCE_COUNTS = 10     # the device's step_tolerance default
@@ -91,6 +92,8 @@ class Result:
     release_s: Optional[float] = None
     contact_lost_s: Optional[float] = None
     peaks: dict = field(default_factory=dict)
+    saturation: dict = field(default_factory=dict)   # joint -> {"s": time at the limit, "first_s"}
+    assumptions: List[str] = field(default_factory=list)
     phases: List[dict] = field(default_factory=list)
     total: dict = field(default_factory=dict)
     wall_s: float = 0.0
@@ -98,7 +101,14 @@ class Result:
 
     def to_json(self):
         """The --json object of predict.py."""
-        return {"scenario": self.scenario, "phases": self.phases, "total": self.total}
+        return {"scenario": self.scenario, "assumptions": self.assumptions, "phases": self.phases,
+                "total": self.total, "saturation": self.saturation}
+
+    def saturation_warnings(self):
+        """One line per joint whose servo ran at its torque limit, with for how long."""
+        return ["WARNING: servo %s at its torque limit for %.3f s (from t = %.3f s): the joints do not "
+                "follow the trajectory there" % (j, v["s"], v["first_s"])
+                for j, v in self.saturation.items() if v["s"] > 0]
 
 
 def phase_row(name, t0, t1, t, v1, v2, com, joints=None):
@@ -227,6 +237,24 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
     prof = _Profile(_joint_rad(drive.goals[0, :3]), p.servo.no_load_speed_rad_s, p.servo.max_accel_rad_s2)
     d.ctrl[:] = prof.q
     mujoco.mj_forward(m, d)
+    jv = [m.joint(j.name).dofadr[0] for j in p.joints]
+    sat_s = np.zeros(3)
+    sat_first = [None, None, None]
+
+    def servo_limits():
+        """The torque-speed curve as the actuators' force range at the joints' present speed."""
+        w = d.qvel[jv]
+        m.actuator_forcerange[:3, 0] = -available_torque(p, w, -1.0)
+        m.actuator_forcerange[:3, 1] = available_torque(p, w, 1.0)
+
+    def note_saturation(step_s):
+        f = d.actuator_force[:3]
+        lim = np.where(f >= 0, m.actuator_forcerange[:3, 1], -m.actuator_forcerange[:3, 0])
+        at = np.abs(f) >= 0.999 * lim
+        for i in np.nonzero(at)[0]:
+            sat_s[i] += step_s
+            if sat_first[i] is None:
+                sat_first[i] = d.time
 
     rec_t, rec_q = [], []
 
@@ -270,6 +298,7 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
                 leg_started = t
                 g = drive.goals[leg]
         d.ctrl[:] = prof.step(_joint_rad(g[:3]), dt)
+        servo_limits()
         if contact:
             closed = g[3] >= release_counts
             if d.eq_active[grip_eq] and not closed:
@@ -278,6 +307,7 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
             if release_s is not None and pad_pushing():
                 last_contact_s = t
         mujoco.mj_step(m, d)
+        note_saturation(dt)
         record()
     act_end = d.time
     # --- coast: the joints hold their last goal ----------------------------------------
@@ -291,8 +321,13 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
         if not settled:
             for _ in range(n_sub):
                 d.ctrl[:] = prof.step(final_goal, dt)
+                servo_limits()
                 mujoco.mj_step(m, d)
-            settled = bool(np.all(prof.q == final_goal))
+                note_saturation(dt)
+            # settled: the profile is at the goal and the joints are there (a saturated
+            # servo still on its way keeps its speed-dependent limit updated)
+            settled = bool(np.all(prof.q == final_goal)
+                           and np.all(np.abs(d.qpos[jq] - final_goal) < 2 * RAD_PER_COUNT))
         else:
             mujoco.mj_step(m, d, n_sub)
         if contact and release_s is not None and pad_pushing():
@@ -307,7 +342,36 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
     res = Result(scenario=scenario, mode=drive.mode, t=t, v1=v1, v2=v2, com=com, joints=joints,
                  actuation_end_s=act_end, release_s=release_s,
                  contact_lost_s=(last_contact_s if last_contact_s is not None else release_s),
-                 peaks=base_peaks(t, v1, act_end), phases=phases, total=total)
+                 peaks=base_peaks(t, v1, act_end), phases=phases, total=total,
+                 saturation={j.name: {"s": round(float(sat_s[i]), 6),
+                                      "first_s": None if sat_first[i] is None else round(float(sat_first[i]), 6)}
+                             for i, j in enumerate(p.joints)})
     res.wall_s = time.perf_counter() - started
     res.geometry = {"q_start_deg": q_start, "scenario": scenario}
+    res.assumptions = assumptions(scenario, drive.mode, p)
     return res
+
+
+def assumptions(scenario, mode, p):
+    """What a MuJoCo run assumes, in words (printed with every result and in --json)."""
+    sv, tb, g = p.servo, p.table, p.gripper
+    out = ["joints driven %s" % {"smooth": "by the PCHIP goal in counts every 10 ms (the firmware's smooth run)",
+                                 "step": "one waypoint at a time, the next within %d counts (step run)"
+                                         % STEP_TOLERANCE_COUNTS,
+                                 "log": "by the run log's present positions"}[mode],
+           "servo: PD %.3g N m/rad, %.3g N m s/rad behind the XH430 profile generator, torque limited by "
+           "the linear torque-speed curve %.2f N m stall to %.3g rad/s no load" % (
+               sv.kp_nm_per_rad, sv.kd_nms_per_rad, sv.stall_torque_nm, sv.no_load_speed_rad_s),
+           "time step %.3g ms (integrator %s)" % (1000 * TIMESTEP_S, INTEGRATOR.get(scenario, "implicitfast"))]
+    if scenario in CONTACT_SCENARIOS:
+        out.append("gripper holds (weld) while its goal is above %.0f deg, then pushes by contact, pad "
+                   "friction mu %.2f" % (g.release_deg, g.friction_mu))
+    if True:
+        out.append("floating bodies: Coulomb friction %.3g N on the air bearings, drag %.3g N s/m "
+                   "(fitted/assumed, see params.json)" % (tb.air_bearing_friction_n, tb.air_drag_n_s_per_m))
+    if scenario == "static-fss":
+        out.append("the other FSS rests on the table: Coulomb friction mu %.2f of its weight"
+                   % tb.static_fss_friction_mu)
+    if scenario == "free":
+        out.append("the other FSS held rigidly by the gripper (end mass), no external force")
+    return out
