@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """What will this maneuver do to the floating spacecraft?
 
-  predict.py TRAJ --scenario NAME [--coast S] [--from-log RUNLOG.csv]
-             [--plot PNG] [--animate GIF|MP4] [--json]
+  predict.py TRAJ|@thesis-push --scenario NAME [--mode smooth|step] [--coast S]
+             [--from-log RUNLOG.csv] [--timestep-check] [--plot PNG] [--animate GIF|MP4] [--json]
 
 TRAJ is any trajectory file the arm takes (PTRJ or legacy). Scenarios
 (docs/dynamics.md): toro (the thesis' own TORO computation, Table 7; it uses
@@ -34,7 +34,7 @@ from perseus import trajectory as trj  # noqa: E402
 from perseus.errors import PerseusError  # noqa: E402
 from perseus.dynamics.params import load_params  # noqa: E402
 from perseus.dynamics.runlog import read_runlog  # noqa: E402
-from perseus.dynamics.scenarios import SCENARIOS, predict, toro_in_world  # noqa: E402
+from perseus.dynamics.scenarios import NAMED_INPUTS, SCENARIOS, predict, toro_in_world  # noqa: E402
 from perseus.dynamics.simulate import ScenarioError  # noqa: E402
 
 
@@ -72,7 +72,12 @@ def peaks_text(smooth, step):
 
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="predict.py", description="predict what a maneuver does to the FSS")
-    p.add_argument("traj", metavar="TRAJ", help="trajectory file (PTRJ or legacy)")
+    p.add_argument("traj", metavar="TRAJ", help="trajectory file (PTRJ or legacy), or a named input: "
+                   + ", ".join("@" + n for n in NAMED_INPUTS) + " (the thesis' 11-state push, run in step mode)")
+    p.add_argument("--mode", choices=("smooth", "step"), default=None,
+                   help="how the arm runs TRAJ (default smooth; a named input's own mode)")
+    p.add_argument("--timestep-check", action="store_true",
+                   help="run again at half the time step and give each figure's difference as its error")
     p.add_argument("--scenario", required=True, choices=SCENARIOS, metavar="NAME",
                    help="one of: " + ", ".join(SCENARIOS))
     p.add_argument("--coast", type=float, default=18.0, metavar="S", help="coast after the actuation, s (default 18)")
@@ -96,9 +101,26 @@ def run(a, out=None):
     """Everything after the arguments; returns the exit status."""
     out = out or sys.stdout
     params = load_params(os.environ.get("PERSEUS_DYN_PARAMS") or None)
-    traj = trj.read(a.traj)
+    if a.traj.startswith("@"):
+        if a.traj[1:] not in NAMED_INPUTS:
+            raise UsageError("TRAJ: unknown named input %s (known: %s)" % (
+                a.traj, ", ".join("@" + n for n in NAMED_INPUTS)))
+        build, named_mode = NAMED_INPUTS[a.traj[1:]]
+        traj = build()
+        mode = a.mode or named_mode
+    else:
+        traj = trj.read(a.traj)
+        mode = a.mode or "smooth"
     log = read_runlog(a.from_log) if a.from_log else None
-    res = predict(a.scenario, traj=traj, runlog=log, coast_s=a.coast, params=params)
+    res = predict(a.scenario, traj=traj, runlog=log, coast_s=a.coast, mode=mode, params=params)
+    ts_err = None
+    if a.timestep_check and a.scenario != "toro":
+        from perseus.dynamics.model import TIMESTEP_S
+        fine = predict(a.scenario, traj=traj, runlog=log, coast_s=a.coast, mode=mode, params=params,
+                       timestep_s=TIMESTEP_S / 2)
+        ts_err = {"timestep_ms": TIMESTEP_S * 1000, "half_step_ms": TIMESTEP_S * 500}
+        for key in ("v1_dx_m", "v1_dy_m", "v1_rot_deg", "com_dx_m", "com_dy_m"):
+            ts_err[key] = abs(res.total[key] - fine.total[key])
     pic = toro_in_world(res) if a.scenario == "toro" else res
     if a.plot:
         from perseus.dynamics.viz import plot_path
@@ -107,11 +129,16 @@ def run(a, out=None):
         from perseus.dynamics.viz import animate
         animate(pic, a.animate, params)
     if a.json:
-        out.write(json.dumps(res.to_json()) + "\n")
+        obj = res.to_json()
+        if ts_err is not None:
+            obj["timestep_error"] = ts_err
+        out.write(json.dumps(obj) + "\n")
         for w in res.saturation_warnings():
             print("predict.py: " + w, file=sys.stderr)
         return 0
     src = ("run log %s (%s)" % (a.from_log, log.mode)) if log else ("trajectory %s (%s mode)" % (a.traj, res.mode))
+    if a.traj.startswith("@") and not log:
+        src += ", %d states" % traj.n
     if a.scenario == "toro":
         src = "the thesis' TORO model (Appendix D/E; TRAJ not used)"
     print("scenario %s, %s, coast %.1f s" % (a.scenario, src, a.coast), file=out)
@@ -121,10 +148,15 @@ def run(a, out=None):
     print(table_text(res), file=out)
     for w in res.saturation_warnings():
         print(w, file=out)
+    if ts_err is not None:
+        print("time-step error (total, %g ms against %g ms): V1 dX %.4f m, dY %.4f m, rotation %.2f°, "
+              "CoM dX %.4f m, dY %.4f m" % (ts_err["timestep_ms"], ts_err["half_step_ms"], ts_err["v1_dx_m"],
+                                           ts_err["v1_dy_m"], ts_err["v1_rot_deg"], ts_err["com_dx_m"],
+                                           ts_err["com_dy_m"]), file=out)
     if res.release_s is not None:
         print("gripper released the %s at %.3f s, last contact at %.3f s" % (
             "rail" if a.scenario == "rail" else "other FSS", res.release_s, res.contact_lost_s), file=out)
-    if a.scenario != "toro" and not log:
+    if a.scenario != "toro" and not log and mode == "smooth":
         step = predict(a.scenario, traj=traj, coast_s=0.0, mode="step", params=params)
         print(peaks_text(res, step), file=out)
     print("computed in %.2f s" % res.wall_s, file=out)

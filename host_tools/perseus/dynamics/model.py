@@ -39,7 +39,7 @@ INTEGRATOR = {"free": "RK4"}
 RAIL_HALF = (0.30, 0.02)    # half length along the face and half thickness, m (a table rail)
 HEIGHT_HALF = 0.02          # half height of every contact geometry (planar model)
 # Friction torque of a square footprint under uniform pressure: mean distance
-# from its centre to a point of the square is 0.3826 side.
+# from its centre to a point of the square is 0.3826 side (the resting FSS's hinge).
 SQUARE_FRICTION_ARM = 0.3826
 
 
@@ -88,8 +88,9 @@ def build_mjcf(scenario, q_start_deg, params=None):
              '<light pos="0 0 3"/>']
     # the PERSEUS FSS and the arm
     parts.append('<body name="base" pos="0 0 0">')
-    parts.append(_planar_joints("base_", tb.air_drag_n_s_per_m, tb.air_drag_nm_s_per_rad,
-                                tb.air_bearing_friction_n, tb.air_bearing_friction_n * SQUARE_FRICTION_ARM * side))
+    # the air bearings' Coulomb friction is a planar force over the footprint, applied by
+    # simulate.footprint_friction (per-axis frictionloss would give up to sqrt(2) F diagonally)
+    parts.append(_planar_joints("base_", tb.air_drag_n_s_per_m, tb.air_drag_nm_s_per_rad))
     parts.append(_inertial(p.base.mass_kg, p.base.inertia_kgm2))
     parts.append('<geom name="base_box" type="box" size="%g %g %g" rgba="0.3 0.4 0.8 1"/>' % (side / 2, side / 2, HEIGHT_HALF))
     parts.append('<site name="mount" pos="0 %g 0"/>' % p.base.mount_offset_m)
@@ -125,8 +126,10 @@ def build_mjcf(scenario, q_start_deg, params=None):
     if scenario == "rail":
         c = tip + d * RAIL_HALF[1]
         parts.append('<body name="rail" pos="%.12g %.12g 0" axisangle="%s">' % (c[0], c[1], _rot(direction)))
-        parts.append('<geom name="rail" type="box" size="%g %g %g" contype="0" conaffinity="2" rgba="0.4 0.4 0.4 1"/>' % (
-            RAIL_HALF[0], RAIL_HALF[1], HEIGHT_HALF))
+        # the pad's friction on both geoms: MuJoCo takes the larger of the two (default 1)
+        parts.append('<geom name="rail" type="box" size="%g %g %g" contype="0" conaffinity="2" '
+                     'friction="%g 0.005 0.0001" rgba="0.4 0.4 0.4 1"/>' % (
+                         RAIL_HALF[0], RAIL_HALF[1], HEIGHT_HALF, g.friction_mu))
         parts.append('</body>')
         target = "rail"
     elif scenario in ("static-fss", "floating-fss"):
@@ -136,13 +139,14 @@ def build_mjcf(scenario, q_start_deg, params=None):
             n = f2.mass_kg * tb.gravity_mps2 * tb.static_fss_friction_mu
             fr, rfr, dmp, rdmp = n, n * SQUARE_FRICTION_ARM * f2.side_m, 0.0, 0.0
         else:
-            fr, dmp, rdmp = tb.air_bearing_friction_n, tb.air_drag_n_s_per_m, tb.air_drag_nm_s_per_rad
-            rfr = fr * SQUARE_FRICTION_ARM * f2.side_m
+            # floating: the footprint friction comes from simulate.footprint_friction
+            fr, rfr, dmp, rdmp = 0.0, 0.0, tb.air_drag_n_s_per_m, tb.air_drag_nm_s_per_rad
         parts.append('<body name="fss2" pos="%.12g %.12g 0" axisangle="%s">' % (c[0], c[1], _rot(direction)))
         parts.append(_planar_joints("fss2_", dmp, rdmp, fr, rfr))
         parts.append(_inertial(f2.mass_kg, f2.inertia_kgm2))
-        parts.append('<geom name="fss2_box" type="box" size="%g %g %g" contype="0" conaffinity="2" rgba="0.7 0.3 0.3 1"/>' % (
-            f2.side_m / 2, f2.side_m / 2, HEIGHT_HALF))
+        parts.append('<geom name="fss2_box" type="box" size="%g %g %g" contype="0" conaffinity="2" '
+                     'friction="%g 0.005 0.0001" rgba="0.7 0.3 0.3 1"/>' % (
+                         f2.side_m / 2, f2.side_m / 2, HEIGHT_HALF, g.friction_mu))
         parts.append('</body>')
         target = "fss2"
     else:
@@ -159,7 +163,10 @@ def build_mjcf(scenario, q_start_deg, params=None):
     return "\n".join(parts)
 
 
-def build_model(scenario, q_start_deg, params=None):
+def build_model(scenario, q_start_deg, params=None, timestep_s=None):
     """Compiled mujoco.MjModel for a scenario at the start pose."""
     import mujoco
-    return mujoco.MjModel.from_xml_string(build_mjcf(scenario, q_start_deg, params))
+    m = mujoco.MjModel.from_xml_string(build_mjcf(scenario, q_start_deg, params))
+    if timestep_s is not None:
+        m.opt.timestep = timestep_s
+    return m

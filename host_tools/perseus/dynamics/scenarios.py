@@ -72,7 +72,24 @@ def toro_in_world(res):
     return r
 
 
-def predict(scenario, traj=None, runlog=None, coast_s=18.0, mode="smooth", params=None):
+def thesis_step_push():
+    """The thesis' own push: the 11 states of the original generator (linear in angle, the
+    gripper open from the second state), as the lab ran it in step mode; the same file as
+    `gen_traj.py --preset push --timing linear --legacy --for step`."""
+    from .. import maneuver as man
+    from .. import trajectory as trj
+    m = man.preset("push")
+    m.timing = "linear"
+    t = man.generate(m)
+    return trj.Trajectory(t_ms=trj.legacy_times(t.n), counts=t.counts, ids=t.ids, name="push",
+                          legacy=True, source="@thesis-push")
+
+
+# Named inputs predict.py takes in place of a file (as @NAME): (builder, its run mode)
+NAMED_INPUTS = {"thesis-push": (thesis_step_push, "step")}
+
+
+def predict(scenario, traj=None, runlog=None, coast_s=18.0, mode="smooth", params=None, timestep_s=None):
     """Run one scenario: driven by the trajectory (mode smooth or step) or by a run log."""
     if scenario not in SCENARIOS:
         raise ScenarioError("unknown scenario %r (expected one of %s)" % (scenario, ", ".join(SCENARIOS)))
@@ -84,4 +101,4 @@ def predict(scenario, traj=None, runlog=None, coast_s=18.0, mode="smooth", param
         drive = Drive.from_trajectory(traj, mode)
     else:
         raise ScenarioError("a trajectory or a run log is needed")
-    return simulate(drive, scenario, coast_s, params)
+    return simulate(drive, scenario, coast_s, params, timestep_s)

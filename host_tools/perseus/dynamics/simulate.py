@@ -190,6 +190,32 @@ class _Profile:
         return self.q
 
 
+FOOTPRINT_GRID = 8             # points per side of the footprint friction's quadrature
+FOOTPRINT_V_EPS = 1e-3         # m/s: below this slip speed the friction grows linearly (regularised)
+
+
+def footprint_points(side_m, n=FOOTPRINT_GRID):
+    """(n*n, 2) midpoints of an n x n grid over a square footprint, about its centre."""
+    c = (np.arange(n) + 0.5) / n * side_m - side_m / 2
+    gx, gy = np.meshgrid(c, c)
+    return np.stack([gx.ravel(), gy.ravel()], axis=1)
+
+
+def footprint_friction(force_n, pts_body, yaw, v_xy, omega, v_eps=FOOTPRINT_V_EPS):
+    """Coulomb friction of a sliding square footprint under uniform pressure: (Fx, Fy, Mz).
+
+    Each patch of the footprint feels force_n / patches against its own sliding velocity
+    v + omega x r, so the force opposes the sliding (never more than force_n, in any
+    direction) and the torque comes from the same patches: a body that slides fast
+    feels little friction torque, one that spins in place the full 0.38 side force_n."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    r = pts_body @ np.array([[c, s], [-s, c]])
+    u = np.stack([v_xy[0] - omega * r[:, 1], v_xy[1] + omega * r[:, 0]], axis=1)
+    speed = np.hypot(u[:, 0], u[:, 1])
+    f = -(force_n / len(r)) * u / np.maximum(speed, v_eps)[:, None]
+    return float(f[:, 0].sum()), float(f[:, 1].sum()), float(np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]))
+
+
 def _replay(m, qs, moving, masses, v2q, end_mass_id):
     """System CoM (n, 2) and the second body's pose (n, 3) or None, from recorded qpos."""
     import mujoco
@@ -209,8 +235,9 @@ def _replay(m, qs, moving, masses, v2q, end_mass_id):
     return com, v2
 
 
-def simulate(drive, scenario, coast_s=18.0, params=None):
-    """Run `drive` in `scenario`, then coast for coast_s: a Result."""
+def simulate(drive, scenario, coast_s=18.0, params=None, timestep_s=None):
+    """Run `drive` in `scenario`, then coast for coast_s: a Result (timestep_s: another
+    time step than the model's, for the time-step check)."""
     import time
     import mujoco
     if scenario not in SCENARIOS:
@@ -220,7 +247,7 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
     started = time.perf_counter()
     p = params or load_params()
     q_start = drive.start_deg()
-    m = build_model(scenario, q_start, p)
+    m = build_model(scenario, q_start, p, timestep_s)
     d = mujoco.MjData(m)
     dt = m.opt.timestep
     jq = [m.joint(j.name).qposadr[0] for j in p.joints]
@@ -238,6 +265,16 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
     d.ctrl[:] = prof.q
     mujoco.mj_forward(m, d)
     jv = [m.joint(j.name).dofadr[0] for j in p.joints]
+    # the air bearings' footprint friction on every floating body
+    floating = [("base_", p.base.side_m)] + ([("fss2_", p.fss2.side_m)] if scenario == "floating-fss" else [])
+    f_c = p.table.air_bearing_friction_n
+    bodies = [([m.joint(pre + a).dofadr[0] for a in ("x", "y", "yaw")],
+               m.joint(pre + "yaw").qposadr[0], footprint_points(side)) for pre, side in floating] if f_c > 0 else []
+
+    def table_friction():
+        for dofs, yaw_q, pts in bodies:
+            fx, fy, mz = footprint_friction(f_c, pts, d.qpos[yaw_q], d.qvel[dofs[:2]], d.qvel[dofs[2]])
+            d.qfrc_applied[dofs] = (fx, fy, mz)
     sat_s = np.zeros(3)
     sat_first = [None, None, None]
 
@@ -306,13 +343,14 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
                 release_s = t
             if release_s is not None and pad_pushing():
                 last_contact_s = t
+        table_friction()
         mujoco.mj_step(m, d)
         note_saturation(dt)
         record()
     act_end = d.time
     # --- coast: the joints hold their last goal ----------------------------------------
     if m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
-        m.opt.timestep = dt = COAST_TIMESTEP_RK4_S
+        m.opt.timestep = dt = COAST_TIMESTEP_RK4_S * (dt / TIMESTEP_S)
     n_sub = max(1, int(round(COAST_SAMPLE_S / dt)))
     n_coast = int(round(coast_s / (n_sub * dt)))
     final_goal = _joint_rad(drive.goals[-1, :3]) if drive.mode != "step" else _joint_rad(drive.goals[leg, :3])
@@ -322,12 +360,17 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
             for _ in range(n_sub):
                 d.ctrl[:] = prof.step(final_goal, dt)
                 servo_limits()
+                table_friction()
                 mujoco.mj_step(m, d)
                 note_saturation(dt)
             # settled: the profile is at the goal and the joints are there (a saturated
             # servo still on its way keeps its speed-dependent limit updated)
             settled = bool(np.all(prof.q == final_goal)
                            and np.all(np.abs(d.qpos[jq] - final_goal) < 2 * RAD_PER_COUNT))
+        elif bodies:
+            for _ in range(n_sub):
+                table_friction()
+                mujoco.mj_step(m, d)
         else:
             mujoco.mj_step(m, d, n_sub)
         if contact and release_s is not None and pad_pushing():
@@ -363,12 +406,14 @@ def assumptions(scenario, mode, p):
            "the linear torque-speed curve %.2f N m stall to %.3g rad/s no load" % (
                sv.kp_nm_per_rad, sv.kd_nms_per_rad, sv.stall_torque_nm, sv.no_load_speed_rad_s),
            "time step %.3g ms (integrator %s)" % (1000 * TIMESTEP_S, INTEGRATOR.get(scenario, "implicitfast"))]
+    # (the time step of a run with another one is said by the time-step check)
     if scenario in CONTACT_SCENARIOS:
         out.append("gripper holds (weld) while its goal is above %.0f deg, then pushes by contact, pad "
                    "friction mu %.2f" % (g.release_deg, g.friction_mu))
     if True:
-        out.append("floating bodies: Coulomb friction %.3g N on the air bearings, drag %.3g N s/m "
-                   "(fitted/assumed, see params.json)" % (tb.air_bearing_friction_n, tb.air_drag_n_s_per_m))
+        out.append("floating bodies: air-bearing Coulomb friction %.3g N, planar over the footprint against "
+                   "its sliding, drag %.3g N s/m (assumed, see params.json)" % (
+                       tb.air_bearing_friction_n, tb.air_drag_n_s_per_m))
     if scenario == "static-fss":
         out.append("the other FSS rests on the table: Coulomb friction mu %.2f of its weight"
                    % tb.static_fss_friction_mu)
