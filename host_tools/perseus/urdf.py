@@ -1,6 +1,7 @@
-"""A URDF of the arm, from the dynamics model's parameter file
-(perseus/dynamics/params.json): the same lengths, masses, inertias and joint
-limits the model uses, so the 3D view and the model cannot disagree.
+"""A URDF of the arm, built from the same body description as the MuJoCo model
+(perseus/dynamics/bodies.py, from params.json): the same lengths, masses,
+centres of mass, inertias and joint limits, so the 3D view and the model
+cannot disagree (a test loads this URDF in MuJoCo and compares). Host-side.
 
 Frames (the names the run exporter uses for its transforms):
     base      the FSS body, origin at its centre of mass; +y the outward normal
@@ -11,64 +12,58 @@ Frames (the names the run exporter uses for its transforms):
     gripper   the gripper tip, L2 along link3's +y (fixed)
 A joint angle of 0 points its link along its parent's +y; a positive angle
 turns toward +x (clockwise seen from above), so every axis is -z.
-The model is planar: each link's izz is the parameter file's; ixx and iyy,
-which the model never uses, are those of a box of the link's length and width.
+The model is planar: each link's izz is the parameter file's; ixx and iyy are
+bodies.plate_inertia's (Izz/2 + m t^2/12), as in the MuJoCo model. The gripper
+frame carries no mass of its own (the pad is part of link3's).
 """
 import math
 from xml.sax.saxutils import quoteattr
 
+from .dynamics import bodies as arm_bodies
 from .dynamics.params import load_params
 
 FRAMES = ("base", "link1", "link2", "link3", "gripper")
 JOINTS = ("R0", "R1", "R2")
 AXIS = (0.0, 0.0, -1.0)
-PLATE_M = 0.02     # drawn thickness of the base and links (the model is planar)
+PLATE_M = arm_bodies.PLATE_M
 
 
 def joint_origins(p):
     """[(parent, child, (x, y, z))] of the chain base -> gripper, from the parameters."""
-    links = p.arm.links
-    return [("base", "link1", (0.0, p.base.mount_offset_m + p.arm.root_offset_m, 0.0)),
-            ("link1", "link2", (0.0, links[0].length_m, 0.0)),
-            ("link2", "link3", (0.0, links[1].length_m, 0.0)),
-            ("link3", "gripper", (0.0, links[2].length_m, 0.0))]
+    chain = arm_bodies.chain(p)
+    return [(b.parent, b.frame, b.origin) for b in chain[1:]] + [("link3", "gripper", arm_bodies.tip_origin(p))]
 
 
 def _f(v):
     return repr(float(v))
 
 
-def _box_inertia(mass, a, b, c):
-    """(ixx, iyy, izz) of a box with sides a (x), b (y), c (z)."""
-    return (mass * (b * b + c * c) / 12.0, mass * (a * a + c * c) / 12.0, mass * (a * a + b * b) / 12.0)
-
-
-def _link(name, mass, izz, size, centre, colour):
-    ixx, iyy, _ = _box_inertia(mass, *size)
-    xyz = " ".join(_f(v) for v in centre)
+def _link(name, mass, com, inertia, size, centre, colour):
+    """One URDF link: inertial (mass None: none), and a box drawn at centre."""
     dims = " ".join(_f(v) for v in size)
-    return (f'  <link name="{name}">\n'
-            f'    <inertial>\n      <origin xyz="{xyz}" rpy="0 0 0"/>\n      <mass value="{_f(mass)}"/>\n'
-            f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/>\n'
-            f'    </inertial>\n'
-            f'    <visual>\n      <origin xyz="{xyz}" rpy="0 0 0"/>\n      <geometry><box size="{dims}"/></geometry>\n'
+    xyz = " ".join(_f(v) for v in centre)
+    out = f'  <link name="{name}">\n'
+    if mass is not None:
+        ixx, iyy, izz = inertia
+        out += (f'    <inertial>\n      <origin xyz="{" ".join(_f(v) for v in com)}" rpy="0 0 0"/>\n'
+                f'      <mass value="{_f(mass)}"/>\n'
+                f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/>\n'
+                f'    </inertial>\n')
+    out += (f'    <visual>\n      <origin xyz="{xyz}" rpy="0 0 0"/>\n      <geometry><box size="{dims}"/></geometry>\n'
             f'      <material name="{name}_colour"><color rgba="{colour}"/></material>\n    </visual>\n'
             f'  </link>\n')
+    return out
 
 
 def bodies(params=None):
     """[(frame, mass, izz, box size (x, y, z), box centre in the frame, rgba)] of the base, the
-    three links and the gripper pad: what the URDF and the exporter's 3D model draw."""
+    three links and the gripper pad (mass and izz None: no body of its own): what the URDF
+    and the exporter's 3D model draw."""
     p = params or load_params()
-    side = p.base.side_m
-    out = [("base", p.base.mass_kg, p.base.inertia_kgm2, (side, side, PLATE_M), (0.0, 0.0, 0.0),
-            (0.6, 0.6, 0.65, 1.0))]
-    colours = ((0.85, 0.45, 0.1, 1.0), (0.2, 0.55, 0.85, 1.0), (0.3, 0.75, 0.35, 1.0))
-    for i, link in enumerate(p.arm.links):
-        out.append((FRAMES[i + 1], link.mass_kg, link.inertia_kgm2, (link.width_m, link.length_m, PLATE_M),
-                    (0.0, link.length_m / 2.0, 0.0), colours[i]))
+    colours = ((0.6, 0.6, 0.65, 1.0), (0.85, 0.45, 0.1, 1.0), (0.2, 0.55, 0.85, 1.0), (0.3, 0.75, 0.35, 1.0))
+    out = [(b.frame, b.mass, b.inertia[2], b.size, b.centre, c) for b, c in zip(arm_bodies.chain(p), colours)]
     g = p.gripper
-    out.append(("gripper", 1e-3, 1e-7, (g.pad_width_m, g.pad_depth_m, PLATE_M), (0.0, 0.0, 0.0),
+    out.append(("gripper", None, None, (g.pad_width_m, g.pad_depth_m, PLATE_M), (0.0, 0.0, 0.0),
                 (0.9, 0.8, 0.2, 1.0)))
     return out
 
@@ -77,10 +72,13 @@ def urdf_text(params=None, name="perseus_arm"):
     """The URDF (XML text) of the arm and its base, from params (loaded if None)."""
     p = params or load_params()
     out = ['<?xml version="1.0"?>\n',
-           "<!-- generated by host_tools/perseus/urdf.py from perseus/dynamics/params.json: do not edit -->\n",
+           "<!-- generated by host_tools/perseus/urdf.py from perseus/dynamics/bodies.py (params.json): do not edit -->\n",
            f"<robot name={quoteattr(name)}>\n"]
-    for frame, mass, izz, size, centre, rgba in bodies(p):
-        out.append(_link(frame, mass, izz, size, centre, " ".join("%g" % c for c in rgba)))
+    chain = {b.frame: b for b in arm_bodies.chain(p)}
+    for frame, mass, _, size, centre, rgba in bodies(p):
+        b = chain.get(frame)
+        out.append(_link(frame, mass, b.com if b else None, b.inertia if b else None, size, centre,
+                         " ".join("%g" % c for c in rgba)))
     axis = " ".join(_f(v) for v in AXIS)
     torque, speed = p.servo.stall_torque_nm, p.servo.no_load_speed_rad_s
     for k, (parent, child, xyz) in enumerate(joint_origins(p)):

@@ -163,11 +163,11 @@ def test_bad_capture_and_log(capsys, floating_run, tmp_path):
     rc, out, err = run_cli(capsys, junk, log)
     assert rc == 2 and "no time column 't_s'" in err
     rc, out, err = run_cli(capsys, cap, cap, "--v1", "FSS1")
-    assert rc == 2 and "not a run log" in err
+    assert rc == 2 and "not a PERSEUS run log" in err
     gappy = tmp_path / "gappy.csv"
     lines = open(log).read().splitlines()
     gappy.write_text("\n".join(lines[:40] + lines[70:]) + "\n")
     rc, out, err = run_cli(capsys, cap, gappy, "--v1", "FSS1")
-    assert rc == 2 and "gap of" in err
+    assert rc == 2 and "gap: cycle 37 is followed by 68 (30 samples missing)" in err and "gappy.csv:41:" in err
     rc, out, err = run_cli(capsys, cap, log, "--format", "vicon", "--v1", "FSS1")
     assert rc == 2 and "Vicon" in err

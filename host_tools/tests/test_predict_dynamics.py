@@ -248,8 +248,8 @@ def test_step_mode_shakes_the_base_more_than_smooth(push):
 
 
 def test_from_log_follows_what_the_arm_did(push, tmp_path):
-    res, log_path, cap = simulated_run(push, "rail", 0.5, str(tmp_path), extra_column="sent")
-    log = read_runlog(log_path)            # tolerates the extra trailing column
+    res, log_path, cap = simulated_run(push, "rail", 0.5, str(tmp_path), sent=True)
+    log = read_runlog(log_path)            # the 13-column log with `sent`
     r = run_predict("rail", runlog=log, coast_s=0.5)
     assert r.total["v1_dy_m"] == pytest.approx(res.total["v1_dy_m"], rel=0.05)
 
@@ -331,12 +331,13 @@ def test_bad_input_log_with_gaps(capsys, push_path, tmp_path):
     write_runlog(str(log), t, goal, goal)
     rc, out, err = run_cli(capsys, push_path, "--scenario", "rail", "--from-log", log)
     assert rc == 2
-    assert "gap of 310 ms" in err and "gappy.csv" in err
+    # the one strict reader's error (as export_run.py gives it), with file and line
+    assert "gap: cycle 49 is followed by 80 (30 samples missing)" in err and "gappy.csv:53:" in err
 
 
 def test_bad_input_not_a_run_log_and_bad_coast(capsys, push_path):
     rc, out, err = run_cli(capsys, push_path, "--scenario", "rail", "--from-log", push_path)
-    assert rc == 2 and "not a run log" in err
+    assert rc == 2 and "not a PERSEUS run log" in err
     rc, out, err = run_cli(capsys, push_path, "--scenario", "rail", "--coast", "-1")
     assert rc == 2 and "--coast" in err
     rc, out, err = run_cli(capsys, push_path, "--scenario", "rail", "--animate", "x.avi")
@@ -372,7 +373,7 @@ def test_make_sim_addition(push, tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("nothing\n")
     text, gif, wall = fss_summary(str(bad), str(tmp_path), coast_s=1.0)
-    assert "prediction failed" in text and "not a run log" in text and gif is None
+    assert "prediction failed" in text and "not a PERSEUS run log" in text and gif is None
 
 
 def test_legacy_trajectory_is_accepted(capsys, push, tmp_path):

@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from . import bodies
 from .params import load_params
 
 SCENARIOS = ("free", "rail", "static-fss", "floating-fss")
@@ -57,9 +58,10 @@ def tip_pose(p, q_deg):
     return np.array([x, y]), math.degrees(a[-1])
 
 
-def _inertial(mass, izz, pos="0 0 0"):
-    """A planar body's inertial: only Izz matters; Ixx = Iyy = Izz keeps it valid."""
-    return '<inertial pos="%s" mass="%.9g" diaginertia="%.9g %.9g %.9g"/>' % (pos, mass, izz, izz, izz)
+def _inertial(mass, inertia, pos=(0.0, 0.0, 0.0)):
+    """A body's inertial from bodies.py's (Ixx, Iyy, Izz) about its CoM at pos."""
+    return '<inertial pos="%.12g %.12g %.12g" mass="%.12g" diaginertia="%.12g %.12g %.12g"/>' % (
+        tuple(pos) + (mass,) + tuple(inertia))
 
 
 def _planar_joints(prefix, damping=0.0, rot_damping=0.0, friction=0.0, rot_friction=0.0):
@@ -91,17 +93,18 @@ def build_mjcf(scenario, q_start_deg, params=None):
     # the air bearings' Coulomb friction is a planar force over the footprint, applied by
     # simulate.footprint_friction (per-axis frictionloss would give up to sqrt(2) F diagonally)
     parts.append(_planar_joints("base_", tb.air_drag_n_s_per_m, tb.air_drag_nm_s_per_rad))
-    parts.append(_inertial(p.base.mass_kg, p.base.inertia_kgm2))
+    chain = bodies.chain(p)
+    parts.append(_inertial(chain[0].mass, chain[0].inertia, chain[0].com))
     parts.append('<geom name="base_box" type="box" size="%g %g %g" rgba="0.3 0.4 0.8 1"/>' % (side / 2, side / 2, HEIGHT_HALF))
     parts.append('<site name="mount" pos="0 %g 0"/>' % p.base.mount_offset_m)
     closers = []
     for i, link in enumerate(links):
         j = p.joints[i]
-        pos = "0 %g 0" % (p.base.mount_offset_m + p.arm.root_offset_m) if i == 0 else "0 %g 0" % links[i - 1].length_m
-        parts.append('<body name="%s" pos="%s" axisangle="%s">' % (link.name, pos, _rot(q0[i])))
+        b = chain[i + 1]
+        parts.append('<body name="%s" pos="%.12g %.12g %.12g" axisangle="%s">' % ((b.name,) + b.origin + (_rot(q0[i]),)))
         parts.append('<joint name="%s" type="hinge" axis="0 0 -1" ref="%.12g" range="%.12g %.12g" armature="%g"/>' % (
             j.name, math.radians(q0[i]), math.radians(j.lower_deg), math.radians(j.upper_deg), sv.armature_kgm2))
-        parts.append(_inertial(link.mass_kg, link.inertia_kgm2, "0 %g 0" % link.com_offset_m))
+        parts.append(_inertial(b.mass, b.inertia, b.com))
         parts.append('<geom type="capsule" fromto="0 0 0 0 %g 0" size="%g" rgba="0.85 0.5 0.2 1"/>' % (
             link.length_m, link.width_m / 4))
         closers.append('</body>')
@@ -114,7 +117,7 @@ def build_mjcf(scenario, q_start_deg, params=None):
     if scenario == "free":
         em = p.end_mass
         parts.append('<body name="end_mass" pos="0 %g 0">' % (last.length_m + em.side_m / 2))
-        parts.append(_inertial(em.mass_kg, em.inertia_kgm2))
+        parts.append(_inertial(em.mass_kg, bodies.plate_inertia(em.mass_kg, em.inertia_kgm2)))
         parts.append('<geom type="box" size="%g %g %g" rgba="0.5 0.5 0.5 0.8"/>' % (em.side_m / 2, em.side_m / 2, HEIGHT_HALF))
         parts.append('</body>')
     parts += closers
@@ -143,7 +146,7 @@ def build_mjcf(scenario, q_start_deg, params=None):
             fr, rfr, dmp, rdmp = 0.0, 0.0, tb.air_drag_n_s_per_m, tb.air_drag_nm_s_per_rad
         parts.append('<body name="fss2" pos="%.12g %.12g 0" axisangle="%s">' % (c[0], c[1], _rot(direction)))
         parts.append(_planar_joints("fss2_", dmp, rdmp, fr, rfr))
-        parts.append(_inertial(f2.mass_kg, f2.inertia_kgm2))
+        parts.append(_inertial(f2.mass_kg, bodies.plate_inertia(f2.mass_kg, f2.inertia_kgm2)))
         parts.append('<geom name="fss2_box" type="box" size="%g %g %g" contype="0" conaffinity="2" '
                      'friction="%g 0.005 0.0001" rgba="0.7 0.3 0.3 1"/>' % (
                          f2.side_m / 2, f2.side_m / 2, HEIGHT_HALF, g.friction_mu))

@@ -12,7 +12,7 @@ from .simulate import CONTROL_PERIOD_S, Drive, simulate
 
 
 def simulated_run(traj, scenario, coast_s, out_dir, fmt="perseus", noise_m=0.0, noise_deg=0.0, drop=0.0,
-                  lead_s=1.5, names=("V1", "V2"), seed=1, params=None, extra_column=None):
+                  lead_s=1.5, names=("V1", "V2"), seed=1, params=None, sent=False):
     """Simulate traj in scenario; write runlog.csv and capture.csv in out_dir.
 
     Returns (result, runlog path, capture path)."""
@@ -26,7 +26,7 @@ def simulated_run(traj, scenario, coast_s, out_dir, fmt="perseus", noise_m=0.0, 
     present[:, 3] = goal[:, 3]
     os.makedirs(out_dir, exist_ok=True)
     log_path = os.path.join(out_dir, "runlog.csv")
-    write_runlog(log_path, np.round(t_log * 1000.0), goal, present, extra_column=extra_column)
+    write_runlog(log_path, np.round(t_log * 1000.0), goal, present, sent=sent)
     poses = {names[0]: res.v1}
     if res.v2 is not None and scenario != "free":
         poses[names[1]] = res.v2
