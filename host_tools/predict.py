@@ -2,7 +2,8 @@
 """What will this maneuver do to the floating spacecraft?
 
   predict.py TRAJ|@thesis-push --scenario NAME [--mode smooth|step] [--coast S]
-             [--from-log RUNLOG.csv] [--timestep-check] [--plot PNG] [--animate GIF|MP4] [--json]
+             [--from-log RUNLOG.csv] [--timestep-check] [--band [N]] [--plot PNG]
+             [--animate GIF|MP4] [--json]
 
 TRAJ is any trajectory file the arm takes (PTRJ or legacy). Scenarios
 (docs/dynamics.md): toro (the thesis' own TORO computation, Table 7; it uses
@@ -85,6 +86,9 @@ def parse_args(argv):
     p.add_argument("--plot", metavar="PNG", help="top-down plot of the spacecraft's path")
     p.add_argument("--animate", metavar="GIF|MP4", help="animation of the FSS with the arm")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--band", nargs="?", type=int, const=24, default=None, metavar="N",
+                   help="also run N (default 24) Latin-hypercube variations of the assumed parameters "
+                        "(params.json ranges): each figure as nominal [low, high], and its sensitivities")
     a = p.parse_args(argv)
     if not (math.isfinite(a.coast) and 0 <= a.coast <= 600):
         raise UsageError("--coast: must be between 0 and 600 s, got %s" % a.coast)
@@ -94,6 +98,8 @@ def parse_args(argv):
         raise UsageError("--plot: the file must end in .png, got %s" % a.plot)
     if a.from_log and a.scenario == "toro":
         raise UsageError("--from-log: the toro scenario uses the thesis' own joint motion, not a log")
+    if a.band is not None and (a.scenario == "toro" or not 4 <= a.band <= 200):
+        raise UsageError("--band: 4 to 200 runs of a MuJoCo scenario (not toro), got %s" % a.band)
     return a
 
 
@@ -113,6 +119,12 @@ def run(a, out=None):
         mode = a.mode or "smooth"
     log = read_runlog(a.from_log) if a.from_log else None
     res = predict(a.scenario, traj=traj, runlog=log, coast_s=a.coast, mode=mode, params=params)
+    band = None
+    if a.band is not None:
+        from perseus.dynamics.band import run_band
+        from perseus.dynamics.simulate import Drive
+        drive = Drive.from_runlog(log) if log else Drive.from_trajectory(traj, mode)
+        band = run_band(drive, a.scenario, a.coast, os.environ.get("PERSEUS_DYN_PARAMS") or None, a.band)
     ts_err = None
     if a.timestep_check and a.scenario != "toro":
         from perseus.dynamics.model import TIMESTEP_S
@@ -132,6 +144,9 @@ def run(a, out=None):
         obj = res.to_json()
         if ts_err is not None:
             obj["timestep_error"] = ts_err
+        if band is not None:
+            from perseus.dynamics.band import band_json
+            obj["band"] = band_json(band)
         out.write(json.dumps(obj) + "\n")
         for w in res.saturation_warnings():
             print("predict.py: " + w, file=sys.stderr)
@@ -148,6 +163,9 @@ def run(a, out=None):
     print(table_text(res), file=out)
     for w in res.saturation_warnings():
         print(w, file=out)
+    if band is not None:
+        from perseus.dynamics.band import band_text
+        print(band_text(band), file=out)
     if ts_err is not None:
         print("time-step error (total, %g ms against %g ms): V1 dX %.4f m, dY %.4f m, rotation %.2f°, "
               "CoM dX %.4f m, dY %.4f m" % (ts_err["timestep_ms"], ts_err["half_step_ms"], ts_err["v1_dx_m"],

@@ -18,13 +18,14 @@ from ..errors import FileFormatError
 DEFAULT_PATH = os.path.join(os.path.dirname(os.path.abspath(__file__)), "params.json")
 SCHEMA = "perseus-dynamics-params/1"
 SECTIONS = ("base", "arm", "joints", "gripper", "servo", "end_mass", "fss2", "table", "toro")
+KINDS = ("measured", "thesis", "datasheet", "assumed")
 
 
 class Section:
     """Read-only view of one JSON object: numbers unwrapped, notes kept."""
 
     def __init__(self, raw, where, source_file):
-        values, sources = {}, {}
+        values, sources, kinds, ranges = {}, {}, {}, {}
         for key, val in raw.items():
             path = f"{where}.{key}" if where else key
             if isinstance(val, dict) and "value" in val:
@@ -32,6 +33,19 @@ class Section:
                     raise FileFormatError(f"{path}: a number without a 'source' note", source=source_file)
                 values[key] = _number(val["value"], path, source_file)
                 sources[key] = val["source"]
+                kind = val.get("kind")
+                if kind not in KINDS:
+                    raise FileFormatError(f"{path}: 'kind' must be one of {', '.join(KINDS)}, not {kind!r}",
+                                          source=source_file)
+                kinds[key] = kind
+                if kind == "assumed":
+                    rng = val.get("range")
+                    if not (isinstance(rng, list) and len(rng) == 2 and
+                            all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in rng)
+                            and rng[0] <= values[key] <= rng[1]):
+                        raise FileFormatError(f"{path}: an assumed number needs a 'range' [low, high] "
+                                              f"around its value {values[key]!r}", source=source_file)
+                    ranges[key] = (float(rng[0]), float(rng[1]))
             elif isinstance(val, dict):
                 values[key] = Section(val, path, source_file)
             elif isinstance(val, list) and val and all(isinstance(v, dict) for v in val):
@@ -40,6 +54,8 @@ class Section:
                 values[key] = val
         object.__setattr__(self, "_values", values)
         object.__setattr__(self, "_sources", sources)
+        object.__setattr__(self, "_kinds", kinds)
+        object.__setattr__(self, "_ranges", ranges)
         object.__setattr__(self, "_where", where)
 
     def __getattr__(self, name):
@@ -61,18 +77,43 @@ class Section:
         """The JSON keys of this section."""
         return self._values.keys()
 
-    def source(self, dotted):
-        """The source note of a number, by a dotted path below this section."""
+    def _leaf(self, dotted, table):
         head, _, rest = dotted.partition(".")
         if not rest:
             if head not in self._sources:
                 raise KeyError(f"{self._where}.{head}: not a number with a source")
-            return self._sources[head]
+            return getattr(self, table).get(head)
         child = self._values[head]
         if isinstance(child, tuple):
             idx, _, rest = rest.partition(".")
             child = child[int(idx)]
-        return child.source(rest)
+        return child._leaf(rest, table)
+
+    def source(self, dotted):
+        """The source note of a number, by a dotted path below this section."""
+        return self._leaf(dotted, "_sources")
+
+    def kind(self, dotted):
+        """measured, thesis, datasheet or assumed."""
+        return self._leaf(dotted, "_kinds")
+
+    def range(self, dotted):
+        """(low, high) of an assumed number, None for the others."""
+        return self._leaf(dotted, "_ranges")
+
+    def assumed(self, prefix=""):
+        """[(dotted path, value, low, high)] of every assumed number below this section."""
+        out = []
+        for k, v in self._values.items():
+            path = f"{prefix}{k}"
+            if k in self._ranges:
+                out.append((path, v) + self._ranges[k])
+            elif isinstance(v, Section):
+                out += v.assumed(path + ".")
+            elif isinstance(v, tuple) and v and isinstance(v[0], Section):
+                for i, sec in enumerate(v):
+                    out += sec.assumed(f"{path}.{i}.")
+        return out
 
     def to_dict(self):
         """Plain values (no notes), nested dicts and lists."""
@@ -101,16 +142,43 @@ def _number(v, path, source_file):
     raise FileFormatError(f"{path}: value must be a number or a list of numbers, not {v!r}", source=source_file)
 
 
-def load_params(path=None):
-    """Read and check params.json (or `path`): a Section tree of plain numbers."""
+def read_raw(path=None):
+    """The parameter file as plain JSON (dicts and lists)."""
     path = path or DEFAULT_PATH
     try:
         with open(path, encoding="utf-8") as f:
-            raw = json.load(f)
+            return json.load(f)
     except OSError as e:
         raise FileFormatError(f"cannot read parameter file: {e.strerror}", source=path) from None
     except json.JSONDecodeError as e:
         raise FileFormatError(f"not JSON: {e.msg}", line=e.lineno, source=path) from None
+
+
+def load_params(path=None):
+    """Read and check params.json (or `path`): a Section tree of plain numbers."""
+    path = path or DEFAULT_PATH
+    return from_raw(read_raw(path), path)
+
+
+def with_values(values, path=None, raw=None):
+    """The parameters of `path` (or `raw`) with some numbers replaced: {dotted path: value}.
+    A value outside an assumed number's range is allowed (a fitted overlay may leave it)."""
+    import copy
+    raw = copy.deepcopy(raw if raw is not None else read_raw(path))
+    for dotted, v in values.items():
+        node = raw
+        parts = dotted.split(".")
+        for part in parts[:-1]:
+            node = node[int(part)] if isinstance(node, list) else node[part]
+        leaf = node[parts[-1]]
+        leaf["value"] = float(v)
+        if "range" in leaf:
+            leaf["range"] = [min(leaf["range"][0], float(v)), max(leaf["range"][1], float(v))]
+    return from_raw(raw, path or DEFAULT_PATH)
+
+
+def from_raw(raw, path):
+    """A checked Section tree from the parsed JSON of a parameter file."""
     if not isinstance(raw, dict) or raw.get("schema") != SCHEMA:
         raise FileFormatError(f"schema must be {SCHEMA!r}", source=path)
     missing = [s for s in SECTIONS if s not in raw]
