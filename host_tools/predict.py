@@ -86,6 +86,8 @@ def parse_args(argv):
     p.add_argument("--plot", metavar="PNG", help="top-down plot of the spacecraft's path")
     p.add_argument("--animate", metavar="GIF|MP4", help="animation of the FSS with the arm")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--params", metavar="OVERLAY.json",
+                   help="a parameter overlay (identify.py -o): its values replace params.json's")
     p.add_argument("--band", nargs="?", type=int, const=24, default=None, metavar="N",
                    help="also run N (default 24) Latin-hypercube variations of the assumed parameters "
                         "(params.json ranges): each figure as nominal [low, high], and its sensitivities")
@@ -106,7 +108,18 @@ def parse_args(argv):
 def run(a, out=None):
     """Everything after the arguments; returns the exit status."""
     out = out or sys.stdout
-    params = load_params(os.environ.get("PERSEUS_DYN_PARAMS") or None)
+    base_path = os.environ.get("PERSEUS_DYN_PARAMS") or None
+    if a.params:
+        from perseus.dynamics.identify import read_overlay
+        from perseus.dynamics.params import with_values
+        values = read_overlay(a.params)
+        try:
+            params = with_values(values, base_path)
+        except (KeyError, IndexError, TypeError):
+            raise UsageError("--params: %s names a number params.json does not have (%s)" % (
+                a.params, ", ".join(sorted(values)))) from None
+    else:
+        params = load_params(base_path)
     if a.traj.startswith("@"):
         if a.traj[1:] not in NAMED_INPUTS:
             raise UsageError("TRAJ: unknown named input %s (known: %s)" % (

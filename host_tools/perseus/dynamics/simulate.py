@@ -8,6 +8,8 @@ execute it, or the present positions of a real run log:
     step    the original behaviour: one waypoint's goal at a time, the next
             only once every joint is within step_tolerance counts
     log     the present positions the arm logged, interpolated
+    sent    the goals a run log says were sent, each held until the next
+            (identify.py: the servo model against the logged present positions)
 
 Each goal goes through the XH430's profile generator (velocity and
 acceleration limited at the motor's limits, the "as fast as possible" profile)
@@ -325,6 +327,9 @@ def simulate(drive, scenario, coast_s=18.0, params=None, timestep_s=None):
             g = drive.goals[k]
         elif drive.mode == "log":
             g = np.array([np.interp(t, drive.t_goal, drive.goals[:, c]) for c in range(4)])
+        elif drive.mode == "sent":
+            k = max(0, min(int(np.searchsorted(drive.t_goal, t + 1e-9, side="right")) - 1, n_goals - 1))
+            g = drive.goals[k]
         else:
             g = drive.goals[leg]
             if np.all(np.abs(d.qpos[jq] - _joint_rad(g[:3])) <= tol) or t - leg_started > STEP_TIMEOUT_S:
@@ -401,7 +406,8 @@ def assumptions(scenario, mode, p):
     out = ["joints driven %s" % {"smooth": "by the PCHIP goal in counts every 10 ms (the firmware's smooth run)",
                                  "step": "one waypoint at a time, the next within %d counts (step run)"
                                          % STEP_TOLERANCE_COUNTS,
-                                 "log": "by the run log's present positions"}[mode],
+                                 "log": "by the run log's present positions",
+                                 "sent": "by the run log's goals, each held until the next"}[mode],
            "servo: PD %.3g N m/rad, %.3g N m s/rad behind the XH430 profile generator, torque limited by "
            "the linear torque-speed curve %.2f N m stall to %.3g rad/s no load" % (
                sv.kp_nm_per_rad, sv.kd_nms_per_rad, sv.stall_torque_nm, sv.no_load_speed_rad_s),
