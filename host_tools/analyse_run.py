@@ -2,14 +2,18 @@
 """What did the maneuver do to the spacecraft? Motion capture against prediction.
 
   analyse_run.py CAPTURE.csv RUNLOG.csv [--format perseus|vicon] [--map MAP.json]
-                 [--v1 NAME] [--v2 NAME] [--scenario NAME] [--coast S]
-                 [--start S] [--json]
+                 [--v1 NAME] [--v2 NAME] [--v1-com DX,DY] [--v2-com DX,DY]
+                 [--scenario NAME] [--coast S] [--start S | --sync LOG_S=CAPTURE_S] [--json]
 
 CAPTURE is a motion-capture export with a time column and x, y, yaw per rigid
 body (layouts and the column mapping: docs/dynamics.md, "Motion capture";
 --format vicon reads Vicon's CSV export). RUNLOG is the arm's run log of the
-same run. The two are aligned on the run's start (the motion's onset, or
---start S: the capture time at which the run started). Prints the thesis'
+same run. The two are aligned on the run's start (a sync mark --sync, the
+capture time --start, or else the motion's onset). Frames no FSS can produce
+(a marker flip, two bodies swapped, a jump) are repaired or dropped, and
+said (perseus/dynamics/cleanup.py). Displacements are in V1's start frame
+(the prediction's axes); --v1-com/--v2-com move a rigid body's origin to the
+FSS's centre of mass. Prints the thesis'
 Table 6 columns for the measured motion and, beside them, the prediction of
 --scenario driven by the run log's joint positions (default floating-fss when
 --v2 is given, else rail), and the external force that the measured centre of
@@ -38,6 +42,48 @@ from perseus.dynamics.simulate import Drive, ScenarioError, simulate, table_rows
 KEYS = ("v1_dx_m", "v1_dy_m", "v1_rot_deg", "v2_dx_m", "v2_dy_m", "com_dx_m", "com_dy_m")
 
 
+def _pair(text, what):
+    parts = text.replace("=", ",").split(",")
+    try:
+        vals = tuple(float(v) for v in parts)
+    except ValueError:
+        vals = ()
+    if len(vals) != 2 or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError("expected %s, got %r" % (what, text))
+    return vals
+
+
+def _sync(text):
+    return _pair(text, "LOG_S=CAPTURE_S (two numbers of seconds)")
+
+
+def _offset(text):
+    return _pair(text, "DX,DY in metres")
+
+
+def at_com(body, offset):
+    """The body's path moved from its rigid body's origin to its CoM (offset in its own frame)."""
+    from perseus.dynamics.mocap import Body
+    dx, dy = offset
+    if dx == 0 and dy == 0:
+        return body
+    c, s = np.cos(body.yaw), np.sin(body.yaw)
+    return Body(body.name, body.t, body.x + c * dx - s * dy, body.y + s * dx + c * dy, body.yaw)
+
+
+def in_start_frame(rows, yaw0):
+    """Rows with every dX/dY turned into V1's start frame (the prediction's axes)."""
+    c, s = math.cos(-yaw0), math.sin(-yaw0)
+    out = []
+    for r in rows:
+        r = dict(r)
+        for a, b in (("v1_dx_m", "v1_dy_m"), ("v2_dx_m", "v2_dy_m"), ("com_dx_m", "com_dy_m")):
+            if r.get(a) is not None:
+                r[a], r[b] = c * r[a] - s * r[b], s * r[a] + c * r[b]
+        out.append(r)
+    return out
+
+
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="analyse_run.py", description="measured FSS motion against the prediction")
     p.add_argument("capture", metavar="CAPTURE.csv")
@@ -49,7 +95,15 @@ def parse_args(argv):
     p.add_argument("--scenario", choices=[s for s in SCENARIOS if s != "toro"], metavar="NAME",
                    help="prediction to compare with (rail, static-fss, floating-fss, free)")
     p.add_argument("--coast", type=float, metavar="S", help="coast to measure, s (default: to the end of the capture)")
-    p.add_argument("--start", type=float, metavar="S", help="capture time of the run's start (default: motion onset)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--start", type=float, metavar="S", help="capture time of the run's start (default: motion onset)")
+    g.add_argument("--sync", type=_sync, metavar="LOG_S=CAPTURE_S",
+                   help="a sync mark: the same event on the run log's clock (s from the trajectory phase's "
+                        "start) and in the capture (s); the run's start follows from it")
+    p.add_argument("--v1-com", type=_offset, default=(0.0, 0.0), metavar="DX,DY",
+                   help="the PERSEUS FSS's CoM in its rigid body's frame, m (default 0,0: the body's origin)")
+    p.add_argument("--v2-com", type=_offset, default=(0.0, 0.0), metavar="DX,DY",
+                   help="the second FSS's CoM in its rigid body's frame, m")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     a = p.parse_args(argv)
     if a.coast is not None and not (math.isfinite(a.coast) and a.coast >= 0):
@@ -65,23 +119,30 @@ def analyse(a):
     bodies = read_capture(a.capture, a.format, a.map)
     v1 = pick(bodies, a.v1, a.capture)
     v2 = pick(bodies, a.v2, a.capture) if a.v2 else None
+    from perseus.dynamics.cleanup import clean
+    cleaned, repairs = clean([v1] if v2 is None else [v1, v2])
+    v1 = at_com(cleaned[0], a.v1_com)
+    v2 = at_com(cleaned[1], a.v2_com) if v2 is not None else None
     log = read_runlog(a.runlog)
     scenario = a.scenario or ("floating-fss" if v2 is not None else "rail")
     t_cap_end = float(v1.t[-1])
-    notes = []
+    notes = list(repairs)
     # the prediction, driven by what the joints really did, long enough for the whole capture
     t_act = log.duration_s
     pred_coast = a.coast if a.coast is not None else max(0.0, t_cap_end - t_act)
     pred = simulate(Drive.from_runlog(log), scenario, pred_coast, params)
-    if a.start is None:
+    if a.sync is not None:
+        t_start = a.sync[1] - a.sync[0]
+        notes.append("aligned on the sync mark: run log %.3f s = capture %.3f s" % a.sync)
+    elif a.start is None:
         t_on_pred = measure.onset(pred.t, pred.v1[:, :2])
         t_on_cap = measure.onset(v1.t, np.stack([v1.x, v1.y], axis=1))
         if t_on_pred is None or t_on_cap is None:
             raise FileFormatError("cannot find the motion's start in the %s (V1 never moves %.0f mm); give --start" % (
                 "prediction" if t_on_pred is None else "capture", 1000 * measure.ONSET_M), source=a.capture)
         t_start = t_on_cap - t_on_pred
-        notes.append("aligned on the onset of V1's motion: capture %.3f s, prediction %.3f s after the run's start" % (
-            t_on_cap, t_on_pred))
+        notes.append("aligned on the onset of V1's motion: capture %.3f s, prediction %.3f s after the run's start "
+                     "(wrong where the motion does not look like the prediction: give --sync)" % (t_on_cap, t_on_pred))
     else:
         t_start = a.start
     if t_start < 0 or t_start + t_act > t_cap_end:
@@ -95,6 +156,10 @@ def analyse(a):
     j_end = {"actuation": [units.joint_count_to_deg(c) for c in log.present[-1, :3]],
              "coast": [units.joint_count_to_deg(c) for c in log.present[-1, :3]]}
     meas_phases, meas_total = measure.measured_rows(v1, v2, t_start, t_act, t_end, m1, m2, j_end, a.capture)
+    # in V1's start frame, the prediction's axes (its +y the rigid body's +y at the start)
+    yaw0 = float(measure.value_at(v1, t_start, a.capture)[2])
+    meas_phases = in_start_frame(meas_phases, yaw0)
+    meas_total = in_start_frame([meas_total], yaw0)[0]
     keep = pred.t <= t_act + coast + 1e-9
     p_phases, p_total = table_rows(pred.t[keep], pred.v1[keep], None if pred.v2 is None else pred.v2[keep],
                                    pred.com[keep], pred.joints[keep], pred.actuation_end_s)

@@ -87,12 +87,14 @@ def fit_stiffness(log, scenario, raw, lo=3.0, hi=120.0, tol=0.01, others=None):
 
 def identify(log, v1, scenario="rail", params_path=None, start_s=None):
     """The fit: a dict with the estimates, their residuals and the overlay values."""
+    from .cleanup import clean
     from .params import read_raw
+    (v1,), repairs = clean([v1])
     raw = read_raw(params_path)
     p = load_params(params_path)
     t_act = log.duration_s
     nominal = simulate(Drive.from_runlog(log), scenario, 0.0, p)          # for the alignment only
-    notes = []
+    notes = list(repairs)
     if start_s is None:
         t_on_pred = measure.onset(nominal.t, nominal.v1[:, :2])
         t_on_cap = measure.onset(v1.t, np.stack([v1.x, v1.y], axis=1))

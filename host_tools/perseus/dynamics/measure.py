@@ -6,10 +6,12 @@ time V1 first moves ONSET_M away from where it rested, in the capture and in
 the prediction driven by the same run log; the difference is the capture time
 of the run's start (or give it with --start).
 
-A value at a phase boundary is the median of the valid frames within
-WINDOW_S of it (noise), interpolated across lost frames if the nearest valid
-frames are at most MAX_LOST_S apart; a boundary inside a longer loss of
-tracking is an error that says where.
+A value at a phase boundary is a straight-line fit to the valid frames
+within WINDOW_S of it, evaluated at the boundary (noise; unlike a median it
+does not lag a moving body where the window is one-sided, at the end of the
+capture), interpolated across lost frames if the nearest valid frames are at
+most MAX_LOST_S apart; a boundary inside a longer loss of tracking is an
+error that says where.
 """
 import math
 
@@ -40,8 +42,12 @@ def value_at(body, t, source="capture"):
     yaw = _unwrap_valid(body)[v]
     xs, ys = body.x[v], body.y[v]
     near = np.abs(tv - t) <= WINDOW_S
+    if near.sum() >= 3 and np.ptp(tv[near]) > 0:
+        dt = tv[near] - t
+        A = np.stack([np.ones_like(dt), dt], axis=1)
+        return np.array([np.linalg.lstsq(A, c[near], rcond=None)[0][0] for c in (xs, ys, yaw)])
     if near.any():
-        return np.array([np.median(xs[near]), np.median(ys[near]), np.median(yaw[near])])
+        return np.array([np.mean(xs[near]), np.mean(ys[near]), np.mean(yaw[near])])
     k = int(np.searchsorted(tv, t))
     if k == 0 or k == len(tv):
         if (k == 0 and tv[0] - t <= MAX_LOST_S) or (k == len(tv) and t - tv[-1] <= MAX_LOST_S):
