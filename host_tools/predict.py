@@ -146,7 +146,7 @@ def run(a, out=None):
         ts_err = {"timestep_ms": TIMESTEP_S * 1000, "half_step_ms": TIMESTEP_S * 500}
         for key in ("v1_dx_m", "v1_dy_m", "v1_rot_deg", "com_dx_m", "com_dy_m"):
             ts_err[key] = abs(res.total[key] - fine.total[key])
-    pic = toro_in_world(res) if a.scenario == "toro" else res
+    pic = toro_in_world(res, params) if a.scenario == "toro" else res
     if a.plot:
         from perseus.dynamics.viz import plot_path
         plot_path(pic, a.plot, params)

@@ -12,6 +12,8 @@ check() returns every violation, not just the first. Checks:
                waypoint, at 7 equally spaced instants inside every segment
                (what the device samples) and every 2 ms (host)
   clearance    links L0 and L2 stay at least 0.03 m apart, same instants
+  torque       (host only, torque_violations) every joint within the servo's
+               torque-speed curve by inverse dynamics (perseus/dynamics/torque.py)
 Collision and clearance are evaluated on the goals the firmware sends
 (PCHIP rounded to whole counts). The arm geometry, the clearance and the body
 box are the device's defaults unless a PERSEUS.CFG says otherwise:

@@ -61,15 +61,34 @@ def toro_assumptions(o):
     return out
 
 
-def toro_in_world(res):
+def toro_in_world(res, params=None):
     """A copy of a toro Result turned into the project's frame for pictures:
-    thesis x (along the arm) becomes +y, thesis joint angles (CCW) become compass (CW)."""
+    thesis x (along the arm) becomes +y, thesis joint angles (CCW) become compass (CW).
+
+    The end mass (the other FSS the thesis puts on link 3) becomes V2, drawn beyond the
+    tip along link 3, and the coast's restart (the joints put back to zero: a new state,
+    not a motion) is a seam the pictures do not draw a line across."""
     import copy
+    p = params or load_params()
     r = copy.copy(res)
     r.v1 = np.stack([-res.v1[:, 1], res.v1[:, 0], res.v1[:, 2]], axis=1)
     r.com = np.stack([-res.com[:, 1], res.com[:, 0]], axis=1)
     r.joints = -res.joints
+    r.v2 = end_mass_poses(p, r.v1, r.joints)
+    r.seams = [int(k) for k in np.nonzero(np.diff(res.t) <= 0)[0] + 1]
     return r
+
+
+def end_mass_poses(p, v1, joints):
+    """(n, 3) pose of the end mass held at the tip: its centre side/2 beyond the tip along
+    link 3, turned with it (base yaw CCW, compass joint angles CW)."""
+    lengths = [link.length_m for link in p.arm.links]
+    a = np.cumsum(joints, axis=1)
+    bx = lengths[0] * np.sin(a[:, 0]) + lengths[1] * np.sin(a[:, 1]) + (lengths[2] + p.end_mass.side_m / 2) * np.sin(a[:, 2])
+    by = (p.base.mount_offset_m + p.arm.root_offset_m + lengths[0] * np.cos(a[:, 0]) + lengths[1] * np.cos(a[:, 1])
+          + (lengths[2] + p.end_mass.side_m / 2) * np.cos(a[:, 2]))
+    c, s = np.cos(v1[:, 2]), np.sin(v1[:, 2])
+    return np.stack([v1[:, 0] + c * bx - s * by, v1[:, 1] + s * bx + c * by, v1[:, 2] - a[:, 2]], axis=1)
 
 
 def thesis_step_push():

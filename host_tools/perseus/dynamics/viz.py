@@ -41,14 +41,24 @@ def arm_points(p, base_pose, joints_rad):
     return _to_world(base_pose, pts)
 
 
+def segments(res):
+    """Index ranges [(start, stop)] of the result's continuous pieces (a toro coast that
+    restarts from a changed state is a second piece: no line is drawn across it)."""
+    cuts = [0] + list(getattr(res, "seams", []) or []) + [len(res.t)]
+    return [(a, b) for a, b in zip(cuts, cuts[1:]) if b > a]
+
+
+def _side2(res, p):
+    return p.end_mass.side_m if res.scenario in ("free", "toro") else p.fss2.side_m
+
+
 def _frame(ax, res, k, p, static):
     """Draw the bodies at sample k."""
     ax.plot(*square(res.v1[k], p.base.side_m).T, color="tab:blue", lw=1.5)
     arm = arm_points(p, res.v1[k], res.joints[k])
     ax.plot(arm[:, 0], arm[:, 1], "-o", color="tab:orange", lw=2, ms=3)
     if res.v2 is not None:
-        side = p.end_mass.side_m if res.scenario == "free" else p.fss2.side_m
-        ax.plot(*square(res.v2[k], side).T, color="tab:red", lw=1.5)
+        ax.plot(*square(res.v2[k], _side2(res, p)).T, color="tab:red", lw=1.5)
     for seg in static:
         ax.plot(seg[:, 0], seg[:, 1], color="k", lw=3)
 
@@ -84,16 +94,20 @@ def plot_path(res, path, params=None, title=None):
     for k, alpha in ((0, 0.35), (-1, 1.0)):
         ax.plot(*square(res.v1[k], p.base.side_m).T, color="tab:blue", lw=1.2, alpha=alpha)
         if res.v2 is not None:
-            side = p.end_mass.side_m if res.scenario == "free" else p.fss2.side_m
-            ax.plot(*square(res.v2[k], side).T, color="tab:red", lw=1.2, alpha=alpha)
+            ax.plot(*square(res.v2[k], _side2(res, p)).T, color="tab:red", lw=1.2, alpha=alpha)
         arm = arm_points(p, res.v1[k], res.joints[k])
         ax.plot(arm[:, 0], arm[:, 1], "-", color="tab:orange", lw=2, alpha=alpha)
     for seg in static:
         ax.plot(seg[:, 0], seg[:, 1], color="k", lw=3, label="rail")
-    ax.plot(res.v1[:, 0], res.v1[:, 1], color="tab:blue", label="V1 (PERSEUS FSS) centre")
-    if res.v2 is not None:
-        ax.plot(res.v2[:, 0], res.v2[:, 1], color="tab:red", label="V2 centre")
-    ax.plot(res.com[:, 0], res.com[:, 1], "--", color="k", lw=1, label="system CoM")
+    for n, (a, b) in enumerate(segments(res)):
+        first = n == 0
+        ax.plot(res.v1[a:b, 0], res.v1[a:b, 1], color="tab:blue", label="V1 (PERSEUS FSS) centre" if first else None)
+        if res.v2 is not None:
+            ax.plot(res.v2[a:b, 0], res.v2[a:b, 1], color="tab:red",
+                    label=("end mass centre" if res.scenario == "toro" else "V2 centre") if first else None)
+        ax.plot(res.com[a:b, 0], res.com[a:b, 1], "--", color="k", lw=1, label="system CoM" if first else None)
+        if not first:
+            ax.plot(res.com[a, 0], res.com[a, 1], "x", color="k", ms=6, label="coast restarted (joints reset)")
     ka = int(np.searchsorted(res.t, res.actuation_end_s))
     ax.plot(res.v1[ka, 0], res.v1[ka, 1], "o", color="tab:blue", ms=4, label="end of actuation")
     xl, yl = _limits(res, p)
@@ -112,12 +126,33 @@ def plot_path(res, path, params=None, title=None):
     plt.close(fig)
 
 
-def frame_indices(res, act_frames=24, coast_frames=36):
-    """Sample indices for an animation: dense in the actuation, sparse in the coast."""
-    ka = int(np.searchsorted(res.t, res.actuation_end_s))
-    a = np.linspace(0, ka, act_frames).astype(int)
-    c = np.linspace(ka, len(res.t) - 1, coast_frames + 1).astype(int)[1:] if len(res.t) - 1 > ka else []
-    return list(dict.fromkeys(list(a) + list(c)))
+SPEED_SCALE_M_S = 0.02    # a change of 2 cm/s of a body's speed counts as a radian of a joint
+TIME_SHARE = 0.3          # this share of the frames is spread by time alone (a steady coast advances)
+
+
+def frame_indices(res, frames=60):
+    """Sample indices for an animation, dense where things move: the frames are spaced evenly
+    in the accumulated change of the scene (joint angles, the bodies' turn, changes of their
+    velocity), with a share spread by time so that a steady coast still advances."""
+    dt = np.diff(res.t)
+    safe = np.where(dt > 0, dt, np.inf)
+
+    def speed_change(xy):
+        v = np.diff(xy, axis=0) / safe[:, None]
+        dv = np.hypot(*np.diff(v, axis=0).T)
+        return np.concatenate([[0.0], dv]) / SPEED_SCALE_M_S
+    m = np.abs(np.diff(res.joints, axis=0)).sum(axis=1) + np.abs(np.diff(res.v1[:, 2]))
+    m = m + speed_change(res.v1[:, :2])
+    if res.v2 is not None:
+        m = m + speed_change(res.v2[:, :2]) + np.abs(np.diff(res.v2[:, 2]))
+    for k in getattr(res, "seams", []) or []:
+        m[max(k - 1, 0):k + 1] = 0.0           # a restart is not a motion
+    dt = np.maximum(dt, 0.0)
+    total_m, total_t = float(m.sum()), float(dt.sum())
+    w = (TIME_SHARE / (1 - TIME_SHARE)) * total_m / total_t if total_m > 0 and total_t > 0 else 1.0
+    s = np.concatenate([[0.0], np.cumsum(m + w * dt)])
+    idx = np.searchsorted(s, np.linspace(0.0, s[-1], frames))
+    return list(dict.fromkeys(int(min(i, len(res.t) - 1)) for i in idx))
 
 
 def animate(res, path, params=None, fps=10):
@@ -147,11 +182,12 @@ def animate(res, path, params=None, fps=10):
     base, = ax.plot([], [], color="tab:blue", lw=1.5)
     arm, = ax.plot([], [], "-o", color="tab:orange", lw=2, ms=3)
     other, = ax.plot([], [], color="tab:red", lw=1.5)
-    side2 = p.end_mass.side_m if res.scenario == "free" else p.fss2.side_m
+    side2 = _side2(res, p)
     title = ax.set_title("", fontsize=8)
 
     def draw(k):
-        trail.set_data(res.v1[:k + 1, 0], res.v1[:k + 1, 1])
+        start = max([a for a, b in segments(res) if a <= k] or [0])
+        trail.set_data(res.v1[start:k + 1, 0], res.v1[start:k + 1, 1])
         base.set_data(*square(res.v1[k], p.base.side_m).T)
         pts = arm_points(p, res.v1[k], res.joints[k])
         arm.set_data(pts[:, 0], pts[:, 1])
