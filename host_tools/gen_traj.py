@@ -2,6 +2,7 @@
 """PERSEUS trajectory tool: generate, check and plot arm trajectories.
 
   gen_traj.py [gen] --preset push -o push.ptrj            generate (smooth timing)
+  gen_traj.py --preset swing --fit-torque 0.7 -o s.ptrj   retimed under 70 % of the servo curve
   gen_traj.py --r0 45:0 --r1 -90:0 --r2 45:0 --states 11 --gripper closed \\
               --gripper-change 0.085 --duration 2 --timing linear --legacy -o push2.txt
   gen_traj.py --preset push --timing linear --legacy --for step -o push.txt   the lab's push
@@ -18,7 +19,18 @@ Timings: smooth (default) is a quintic time scaling sampled every --step-ms
 (100 ms) or at least --states times; linear is the original equal spacing.
 The push preset lasts 2.0 s (the lab's dynamics prediction used 2.0 s of
 actuation) with the gripper opening 0.17 s after the start; swing reaches
-30 deg on every joint in 1.5 s with the gripper held closed.
+30 deg on every joint, defined in 1.5 s, with the gripper held closed.
+
+Torque check (host only; docs/dynamics.md "Can the servos do it?"): every
+file checked for a smooth run is also checked by inverse dynamics against the
+XH430's torque-speed curve; a joint beyond it is a `torque` violation
+(INFEASIBLE, with joint, time, required and available torque). A smooth-timed
+maneuver is retimed, never faster, to the fastest timing that keeps every
+joint under 40 % of the curve (--fit-torque F for another share, --no-fit to
+keep its timing): the swing preset is written at 3.5 s. The verdict is written
+into the PTRJ file as a comment line
+'# torque-check ok worst R2 40% crc <CRC-32 of the waypoint rows>'.
+--no-torque leaves the check out (the device has no such check).
 Legacy files carry no time: they are checked as the device runs them, with
 --interval-ms (default 200, the device's legacy_interval_ms) between states.
 
