@@ -224,11 +224,23 @@ def torque_fraction(text):
 TORQUE_FIT_DEFAULT = 0.4
 
 
+def torque_settings(text):
+    """A comma list of free and rail."""
+    parts = [t.strip() for t in text.split(",") if t.strip()]
+    if not parts or any(t not in ("free", "rail") for t in parts) or len(set(parts)) != len(parts):
+        raise argparse.ArgumentTypeError(f"expected free, rail or free,rail, got {text!r}")
+    return tuple(parts)
+
+
 def _torque_flag(p):
-    """--no-torque."""
+    """--no-torque, --torque-settings."""
     p.add_argument("--no-torque", action="store_true",
                    help="leave out the torque check (inverse dynamics against the servo's "
                         "torque-speed curve; host-side only, the device has no such check)")
+    p.add_argument("--torque-settings", type=torque_settings, default=("free", "rail"), metavar="LIST",
+                   help="what the arm carries in the torque check: free (the base floats, the gripper "
+                        "holds the other FSS), rail (the closed gripper holds a fixed rail), or both "
+                        "(default free,rail: the worse counts)")
 
 
 def torque_report(traj, a, mode):
@@ -239,7 +251,7 @@ def torque_report(traj, a, mode):
     if a.no_torque or mode == "step":
         return None
     from perseus.dynamics.torque import torque_check
-    return torque_check(traj)
+    return torque_check(traj, settings=a.torque_settings)
 
 
 def _scaled(m, k):
@@ -260,7 +272,8 @@ def fit_maneuver(m, fraction, a):
     from perseus.dynamics.torque import fit_scale
     try:
         k, rep = fit_scale(lambda k: man.generate(_scaled(m, k), max_speed=a.max_speed,
-                                                  max_accel=a.max_accel), fraction)
+                                                  max_accel=a.max_accel), fraction,
+                           settings=a.torque_settings)
     except ValueError as e:
         raise InputError("--fit-torque", str(e)) from None
     return (_scaled(m, k) if k != 1.0 else m), k, rep

@@ -159,3 +159,17 @@ def test_predict_warns_when_the_servo_saturates(tmp_path, capsys, swing15):
     cap = capsys.readouterr()
     d = json.loads(cap.out)
     assert d["saturation"]["R2"]["s"] > 0.5 and "torque limit" in cap.err
+
+
+def test_torque_settings_flag(tmp_path, capsys):
+    """A swing in free space (nothing held on a rail) needs far less than on a rail."""
+    out = tmp_path / "s.ptrj"
+    assert gen_traj.main(["--preset", "swing", "--torque-settings", "free", "-o", str(out)]) == 0
+    so = capsys.readouterr().out
+    assert "settings free;" in so
+    free_s = trj.read(str(out)).duration_ms
+    assert gen_traj.main(["--preset", "swing", "-o", str(out)]) == 0
+    capsys.readouterr()
+    assert free_s < trj.read(str(out)).duration_ms
+    assert gen_traj.main(["--preset", "swing", "--torque-settings", "moon"]) == 2
+    assert "expected free, rail or free,rail" in capsys.readouterr().err
