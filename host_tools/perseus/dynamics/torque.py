@@ -285,10 +285,11 @@ def inverse_dynamics(traj, setting, params=None, dt_s=DT_S, resolution_counts=RE
             k = n
     start = k
     if start < n:
-        # the base floats: integrate it (RK4 in the base's state, joints prescribed)
-        def deriv(bqs, bvs, j):
-            mdl.set(bqs, bvs, q[j], qd[j])
-            return bvs, mdl.base_accel(qdd[j])
+        # the base floats: integrate it (RK4 in the base's state, joints prescribed; at the
+        # half step the joints' state is the mean of the two samples)
+        def deriv(bqs, bvs, jq, jqd, jqdd):
+            mdl.set(bqs, bvs, jq, jqd)
+            return bvs, mdl.base_accel(jqdd)
         for k in range(start, n):
             mdl.set(base_q, base_v, q[k], qd[k])
             a = mdl.base_accel(qdd[k])
@@ -296,11 +297,11 @@ def inverse_dynamics(traj, setting, params=None, dt_s=DT_S, resolution_counts=RE
             tau[k] = f[mdl.jv]
             if k + 1 < n:
                 dt = t[k + 1] - t[k]
-                # joint state at the half step: the mean of the two samples (enough at 1 ms)
+                half = (0.5 * (q[k] + q[k + 1]), 0.5 * (qd[k] + qd[k + 1]), 0.5 * (qdd[k] + qdd[k + 1]))
                 k1v, k1a = base_v, a
-                k2v, k2a = deriv(base_q + 0.5 * dt * k1v, base_v + 0.5 * dt * k1a, k)
-                k3v, k3a = deriv(base_q + 0.5 * dt * k2v, base_v + 0.5 * dt * k2a, k + 1)
-                k4v, k4a = deriv(base_q + dt * k3v, base_v + dt * k3a, k + 1)
+                k2v, k2a = deriv(base_q + 0.5 * dt * k1v, base_v + 0.5 * dt * k1a, *half)
+                k3v, k3a = deriv(base_q + 0.5 * dt * k2v, base_v + 0.5 * dt * k2a, *half)
+                k4v, k4a = deriv(base_q + dt * k3v, base_v + dt * k3a, q[k + 1], qd[k + 1], qdd[k + 1])
                 base_q = base_q + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
                 base_v = base_v + dt / 6 * (k1a + 2 * k2a + 2 * k3a + k4a)
     return {"t": t, "tau": tau, "qd": qd, "separation_s": separation}
