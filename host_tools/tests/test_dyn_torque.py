@@ -173,3 +173,13 @@ def test_torque_settings_flag(tmp_path, capsys):
     assert free_s < trj.read(str(out)).duration_ms
     assert gen_traj.main(["--preset", "swing", "--torque-settings", "moon"]) == 2
     assert "expected free, rail or free,rail" in capsys.readouterr().err
+
+
+def test_the_device_accepts_a_file_with_the_verdict_line(tmp_path, capsys):
+    """The verdict travels as a comment the firmware's own parser takes (run_check)."""
+    from test_gen_cli import device_accepts
+    out = tmp_path / "swing.ptrj"
+    assert gen_traj.main(["--preset", "swing", "-o", str(out)]) == 0
+    capsys.readouterr()
+    assert "# torque-check ok" in out.read_text()
+    assert device_accepts(out, "smooth")
