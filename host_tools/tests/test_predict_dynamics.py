@@ -364,9 +364,14 @@ def test_make_sim_addition(push, tmp_path):
     from perseus.dynamics.simhook import fss_summary
     import re
     res, log_path, cap = simulated_run(push, "rail", 0.5, str(tmp_path))
-    text, gif, wall = fss_summary(log_path, str(tmp_path), coast_s=1.0)
+    text, gif, wall = fss_summary(log_path, str(tmp_path), coast_s=1.0, band_runs=4)
     m = re.match(r", FSS \(rail\): ΔX ([-+]\d+\.\d+) m, rotation ([-+]\d+\.\d)° \(ΔY ([-+]\d+\.\d+) m", text)
     assert m, text
+    # the band of the assumed numbers on the same line (issue 22 §3)
+    b = re.search(r", band over 4 runs: ΔY \[([-+]\d+\.\d+), ([-+]\d+\.\d+)\] m, rotation \[([-+]\d+\.\d), "
+                  r"([-+]\d+\.\d)\]°", text)
+    assert b, text
+    assert float(b.group(1)) <= float(m.group(3)) <= float(b.group(2))
     assert float(m.group(3)) == pytest.approx(res.phases[0]["v1_dy_m"] + 1.0 * -0.07, abs=0.03)
     assert os.path.getsize(gif) > 1000 and os.path.exists(os.path.join(str(tmp_path), "fss_rail.png"))
     # a broken log does not break `make sim`: the addition says what failed
