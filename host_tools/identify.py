@@ -2,7 +2,8 @@
 """Fit the dynamics model to a measured run: release speed, table friction, servo stiffness.
 
   identify.py RUNLOG CAPTURE [--v1 NAME] [--format perseus|vicon] [--map MAP.json]
-              [--scenario rail|static-fss|floating-fss] [--start S] [-o OVERLAY.json] [--json]
+              [--scenario rail|static-fss|floating-fss] [--start S | --sync LOG_S=CAPTURE_S]
+              [-o OVERLAY.json] [--json]
 
 RUNLOG is the arm's run log of the run (LOGS/Rnnnnn.CSV), CAPTURE the motion
 capture of the same run (as analyse_run.py reads it). Prints each estimate with
@@ -25,6 +26,14 @@ from perseus.dynamics.mocap import pick, read_capture  # noqa: E402
 from perseus.dynamics.runlog import read_runlog  # noqa: E402
 
 
+def _sync(text):
+    try:
+        a, b = (float(v) for v in text.split("="))
+    except ValueError:
+        raise argparse.ArgumentTypeError("expected LOG_S=CAPTURE_S (two numbers of seconds), got %r" % text) from None
+    return a, b
+
+
 def parse_args(argv):
     p = argparse.ArgumentParser(prog="identify.py", description="fit the dynamics model to a measured run")
     p.add_argument("runlog", metavar="RUNLOG")
@@ -33,7 +42,11 @@ def parse_args(argv):
     p.add_argument("--format", choices=("perseus", "vicon"), default="perseus")
     p.add_argument("--map", metavar="MAP.json", help="column mapping of another CSV layout")
     p.add_argument("--scenario", choices=("rail", "static-fss", "floating-fss"), default="rail")
-    p.add_argument("--start", type=float, metavar="S", help="capture time of the run's start (default: from the motion's onset)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--start", type=float, metavar="S", help="capture time of the run's start (default: from the motion's onset)")
+    g.add_argument("--sync", type=_sync, metavar="LOG_S=CAPTURE_S",
+                   help="a sync mark: the same event on the run log's clock (s from the trajectory phase's start) "
+                        "and in the capture (s), as analyse_run.py --sync")
     p.add_argument("-o", "--output", metavar="OVERLAY.json", help="write the parameter overlay for predict.py --params")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     return p.parse_args(argv)
@@ -57,7 +70,8 @@ def main(argv=None):
         a = parse_args(argv)
         log = read_runlog(a.runlog)
         v1 = pick(read_capture(a.capture, a.format, a.map), a.v1, a.capture)
-        fit = identify(log, v1, a.scenario, os.environ.get("PERSEUS_DYN_PARAMS") or None, a.start)
+        start = a.sync[1] - a.sync[0] if a.sync else a.start
+        fit = identify(log, v1, a.scenario, os.environ.get("PERSEUS_DYN_PARAMS") or None, start)
         if a.output:
             write_overlay(a.output, fit, {"runlog": a.runlog, "capture": a.capture})
         if a.json:

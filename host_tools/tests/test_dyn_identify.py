@@ -65,3 +65,12 @@ def test_bad_input(run, capsys, tmp_path):
     assert "identify.py: error:" in capsys.readouterr().err
     assert identify.main([cap, cap]) == 2
     assert "not a PERSEUS run log" in capsys.readouterr().err
+
+
+def test_sync_mark_aligns_the_fit(run, capsys):
+    _, log, cap, _, _ = run
+    # simulated_run's capture starts 1.5 s before the run: log 0.0 s = capture 1.5 s
+    assert identify.main([log, cap, "--sync", "0.0=1.5", "--json"]) == 0
+    fit = json.loads(capsys.readouterr().out)
+    assert fit["capture_start_s"] == 1.5 and not any("onset" in n for n in fit["notes"])
+    assert fit["friction_n"] == pytest.approx(TRUTH["table.air_bearing_friction_n"], rel=0.05)
