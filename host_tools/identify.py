@@ -17,12 +17,9 @@ import json
 import os
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-
-from perseus.errors import PerseusError  # noqa: E402
-from perseus.dynamics.identify import identify, write_overlay  # noqa: E402
-from perseus.dynamics.mocap import pick, read_capture  # noqa: E402
+from perseus.errors import PerseusError
+from perseus.dynamics.identify import identify, write_overlay
+from perseus.dynamics.mocap import pick, read_capture
 from perseus.dynamics.runlog import read_runlog  # noqa: E402
 
 

@@ -24,10 +24,9 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.join(ROOT, "host_tools"))
 
-from perseus import check as chk          # noqa: E402
-from perseus import trajectory as trj     # noqa: E402
+from perseus import check as chk
+from perseus import trajectory as trj
 from perseus.errors import FileFormatError, PerseusError   # noqa: E402
 
 CORPUS = os.path.join(ROOT, "tests_native", "corpus", "traj")

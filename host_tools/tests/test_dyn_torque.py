@@ -119,7 +119,7 @@ def test_gen_no_fit_refuses_the_infeasible_swing_naming_joint_time_and_torques(t
     assert gen_traj.main(["--preset", "swing", "--no-fit", "-o", str(out)]) == 1
     so = capsys.readouterr().out
     assert not out.exists()
-    assert "torque: between waypoints" in so and "R2 needs" in so and "the servo gives" in so
+    assert "torque: R2 needs 5.30 N m at t = 0.325 s" in so and "the servo gives" in so
     assert "INFEASIBLE: joint R2 at t = " in so
 
 
