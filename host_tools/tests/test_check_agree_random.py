@@ -17,7 +17,6 @@ import json
 import os
 import random
 import subprocess
-import sys
 import time
 
 import pytest
