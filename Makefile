@@ -7,7 +7,7 @@ BUILD  := build/native
 M3     := build/m3
 ASAN   := build/asan
 
-.PHONY: all deps native m3 test test-native test-asan test-fuzz test-python check-deps sim bench bench-full clean
+.PHONY: all deps native m3 due test test-native test-asan test-fuzz test-python check-deps sim bench bench-full clean
 
 all: native
 
@@ -30,6 +30,11 @@ native: deps $(BUILD)/build.ninja
 m3: deps
 	scripts/m3_image.sh $(M3)
 	scripts/due_typecheck.sh
+
+# the Due image itself (ELF + BIN in build/due) against the Arduino SAM core, WiFi and SD
+# sources found on the machine (docs/building.md section 10; exit 3 = sources absent)
+due:
+	$(PYTHON) scripts/due_build.py
 
 test-native: native
 	ctest --test-dir $(BUILD) --output-on-failure -j2
