@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Runs the Due image in the virtual Due and reports how far it got (developer's PC).
+
+  tools/virtual_due/run.py [ELF] [--seconds S] [--until TEXT] [--pty] [--type TEXT] [--wall S]
+
+ELF defaults to build/due/perseus-due.elf (make due). The console (the programming port's
+UART) is printed when the run ends; with --pty it is also a pseudo-terminal whose path is
+printed first, so a terminal or host_tools' link client can talk to the firmware while it runs.
+--until ends the run when TEXT appears on the console; --type sends TEXT (\\n for newlines)
+to the console once --until's text has appeared (at once without --until), and the run then
+lasts --seconds.
+
+Exit status: 0 the run ended as asked; 1 the image failed (watchdog, reset, fault: the reason
+is printed); 2 bad argument or no ELF; 3 --until's text never came within --seconds.
+"""
+import argparse
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.dirname(HERE))
+
+from virtual_due.machine import DueFailure, VirtualDue  # noqa: E402
+from virtual_due import cortex  # noqa: E402
+
+
+def report(due, wall):
+    c = due.clock.c
+    lines = ["virtual-due: %.3f s simulated, %d instructions in %.1f s wall: %.2f M instructions/s, "
+             "%d slices, %d sleeps (%.1f%% of the time asleep)"
+             % (due.sim_s(), c.instr, wall, c.instr / max(wall, 1e-9) / 1e6, due.slices, due.sleeps,
+                100.0 * due.sleep_cycles / max(1, due.now))]
+    names = {cortex.SYSTICK_EXC: "SysTick"}
+    for irq, n in (8, "UART"), (32, "TC5 (control)"), (17, "USART0"):
+        names[cortex.IRQ_BASE + irq] = n
+    for e in sorted(due.isr_count):
+        lines.append("virtual-due: %s: %d entries, longest %.1f us" % (
+            names.get(e, "exception %d" % e), due.isr_count[e], due.isr_max.get(e, 0) * 1e6 / 84e6))
+    if due.wdt.min_margin is not None:
+        lines.append("virtual-due: watchdog margin %.3f s (period %.3f s)" % (
+            due.wdt.min_margin / 84e6, due.wdt.period() / 84e6))
+    lines.append("virtual-due: stack + heap high-water %d B, TRNG words %d, SPI bytes %d" % (
+        due.stack_high_water(), due.trng.words, due.spi.bytes))
+    if due.unknown:
+        lines.append("virtual-due: accesses to unmodelled peripherals: %s" % ", ".join(
+            "0x%08x x%d" % kv for kv in sorted(due.unknown.items())))
+    return lines
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description="Run the Due image in the virtual Due (docs/virtual-due.md).")
+    ap.add_argument("elf", nargs="?", default=os.path.join(ROOT, "build/due/perseus-due.elf"))
+    ap.add_argument("--seconds", type=float, default=5.0, help="simulated seconds at most (default 5)")
+    ap.add_argument("--wall", type=float, default=600.0, help="wall seconds at most (default 600)")
+    ap.add_argument("--until", help="stop when this text is on the console")
+    ap.add_argument("--type", help="console input (\\n = newline), sent after --until's text")
+    ap.add_argument("--pty", action="store_true", help="also put the console on a pseudo-terminal")
+    ap.add_argument("--seed", type=int, default=1, help="TRNG seed (default 1)")
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as e:
+        return 2 if e.code else 0
+    if not os.path.isfile(args.elf):
+        print("virtual-due: no image %s (build it with make due)" % args.elf, file=sys.stderr)
+        return 2
+    if args.seconds <= 0:
+        print("virtual-due: --seconds must be above 0, not %g" % args.seconds, file=sys.stderr)
+        return 2
+    master = None
+    echo = None
+    if args.pty:
+        master, slave = os.openpty()
+        os.set_blocking(master, False)
+        print("virtual-due: console on %s" % os.ttyname(slave), flush=True)
+
+        def echo(b):
+            try:
+                os.write(master, bytes([b]))
+            except OSError:
+                pass
+    due = VirtualDue(args.elf, seed=args.seed, console_echo=echo)
+    typed = [False]
+    pending = (args.type or "").replace("\\n", "\n")
+
+    def poll(d):
+        if pending and not typed[0] and (args.until is None or args.until.encode() in d.console_out):
+            d.type(pending)
+            typed[0] = True
+        if master is not None:
+            try:
+                data = os.read(master, 256)
+            except (BlockingIOError, OSError):
+                data = b""
+            if data:
+                d.type(data)
+
+    until = None
+    if args.until:
+        want = args.until.encode()
+        until = (lambda d: want in d.console_out and (not pending or typed[0])) if not pending else None
+    t0 = time.monotonic()
+    rc = 0
+    try:
+        due.run(until=until, max_s=args.seconds, max_wall_s=args.wall, poll=poll)
+    except DueFailure as e:
+        print("virtual-due: FAILED: %s" % e)
+        rc = 1
+    wall = time.monotonic() - t0
+    sys.stdout.write(bytes(due.console_out).decode("latin-1"))
+    if due.console_out and not due.console_out.endswith(b"\n"):
+        sys.stdout.write("\n")
+    for line in report(due, wall):
+        print(line)
+    print("virtual-due: ended at %s" % due.where())
+    if rc == 0 and args.until and args.until.encode() not in due.console_out:
+        print("virtual-due: '%s' did not appear within %g s" % (args.until, args.seconds))
+        rc = 3
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
