@@ -1,9 +1,12 @@
 """The Due image itself (make due) in the virtual Due: from the reset vector through the SAM
-core's start-up, the board layer's setup (no SD card, no WiFi shield, no servos) to the ready
-banner, then the console's `status` over the UART and the control interrupt at its rate.
+core's start-up, the board layer's setup (an SD card image with PERSEUS.CFG, no WiFi shield)
+to the ready banner, the console's `status` over the UART, the control interrupt at its rate,
+the servo chain brought up over USART0 (RS-485, PDC) by the XH430 chain emulator in simulated
+time, and the same boot with no card (the SD library's time-out).
 Skipped, in one line, where the SAM core / WiFi / SD sources are absent."""
 import os
 import re
+import struct
 import sys
 
 import pytest
@@ -20,31 +23,61 @@ except due_build.SourcesMissing:
     pytest.skip("Arduino SAM core 1.6.12 / WiFi 1.2.7 / SD 1.3.0 sources absent (ARDUINO_SAM_DIR etc.): "
                 "no Due image for the virtual Due", allow_module_level=True)
 
-from virtual_due import cortex  # noqa: E402
+from virtual_due import cortex, sdcard  # noqa: E402
 from virtual_due.machine import VirtualDue  # noqa: E402
+from emulator.simtime import SimChain  # noqa: E402
+import rig  # noqa: E402
 
 TC5 = cortex.IRQ_BASE + 32
 SYSTICK = cortex.SYSTICK_EXC
 
 
-@pytest.fixture(scope="module")
-def due():
+def ready(d):
+    """The whole ready banner line is out."""
+    return re.search(rb"\* perseus ready[^\n]*\n", bytes(d.console_out)) is not None
+
+
+def elf():
     out = os.path.join(ROOT, "build/due")
     assert due_build.main(["--out", out]) == 0
-    d = VirtualDue(os.path.join(out, "perseus-due.elf"))
-    d.run(until=lambda d: b"* perseus ready" in d.console_out, max_s=4.0, max_wall_s=240)
+    return os.path.join(out, "perseus-due.elf")
+
+
+@pytest.fixture(scope="module")
+def due(tmp_path_factory):
+    card = str(tmp_path_factory.mktemp("card") / "card.img")
+    sdcard.make_image(card, {"PERSEUS.CFG": "control_hz = 100\nbus_baud = 1000000\n"})
+    chain = SimChain(start_s=1.0, ids=(1, 2, 3, 4), baud=1000000, positions=rig.DEFAULT_POSITIONS)
+    d = VirtualDue(elf(), chain=chain, card=card)
+    d.chain = chain
+    d.card_path = card
+    d.run(until=ready, max_s=4.0, max_wall_s=240)
     return d
 
 
-def test_it_boots_from_reset_to_the_ready_banner(due):
+def test_it_boots_from_reset_to_the_ready_banner_with_the_card_mounted(due):
     text = bytes(due.console_out).decode("latin-1")
+    assert "* due: SD card mounted" in text
+    assert "* perseus ready board=due baud=1000000 rate_hz=100 config_errors=0" in text
+    assert due.sim_s() < 0.1
+    # the SD library's own initialisation, then reads of the FAT and writes of the store's folders
+    for cmd in ("CMD0", "CMD8", "CMD55", "ACMD41", "CMD58", "CMD17", "CMD24", "CMD13"):
+        assert due.card.commands.get(cmd), cmd
+    assert due.failure is None
+
+
+def test_without_a_card_it_boots_after_the_sd_time_out():
+    d = VirtualDue(elf())
+    d.run(until=ready, max_s=4.0, max_wall_s=240)
+    text = bytes(d.console_out).decode("latin-1")
     assert "* perseus ready" in text
     assert "* due: no SD card answers on pin 4" in text
     # the SD library gives up on a silent card after its 2 s init time-out, by millis()
-    assert 1.9 < due.sim_s() < 2.6
+    assert 1.9 < d.sim_s() < 2.6
     # SysTick ran at 1 kHz all along: millis() is the simulated time
-    assert abs(due.isr_count[SYSTICK] - due.sim_s() * 1000) <= 2
-    assert due.failure is None
+    assert abs(d.isr_count[SYSTICK] - d.sim_s() * 1000) <= 2
+    # the watchdog, restarted before and after App::setup(), kept a margin
+    assert d.wdt.min_margin is not None and d.wdt.min_margin > 0
 
 
 def test_the_console_answers_status_and_the_control_interrupt_runs_at_its_rate(due):
@@ -54,14 +87,40 @@ def test_the_console_answers_status_and_the_control_interrupt_runs_at_its_rate(d
     text = bytes(due.console_out).decode("latin-1")
     assert "ok status" in text
     assert "board=due" in text and "network=off" in text
+    assert "PERSEUS.CFG: not found" not in text           # read from the card
+    assert re.search(r"isr_max_us=\d+", text)
+    # the firmware's own DWT figure (due_control.cpp's longest, in cycles) and the virtual Due's
+    # entry-to-exit time of TC5: the same clock, the handler's entry and prologue apart
+    fw_max = struct.unpack("<I", due.mem_read(due.symbol("_ZN12_GLOBAL__N_112g_max_cyclesE"), 4))[0]
+    ours = due.isr_max[TC5]
+    assert 0 < fw_max <= ours <= fw_max + 200
+    assert ours < 840000                          # within the 10 ms period
     due.run(max_s=0.5, max_wall_s=120)
     ticks = due.isr_count.get(TC5, 0) - ticks0
     seconds = (due.now - start) / 84e6
     assert abs(ticks - 100 * seconds) <= 2       # rate_hz=100 by default
-    # the firmware's own DWT figure (µs, truncated) and the virtual Due's entry-to-exit time
-    m = re.findall(r"isr_max_us=(\d+)", text)
-    assert m
-    assert 0 < due.isr_max_us(32) < 100
-    assert abs(int(m[-1]) - due.isr_max_us(32)) <= 3
-    # the watchdog was restarted in time, and with margin
     assert due.wdt.min_margin is not None and due.wdt.min_margin > 0
+
+
+def test_the_chain_comes_online_over_usart0_in_rs485_mode(due):
+    due.run(max_s=2.0, max_wall_s=240)
+    due.console_out.clear()
+    due.type("status\n")
+    due.run(until=lambda d: b"ok status" in d.console_out, max_s=1.0, max_wall_s=120)
+    text = bytes(due.console_out).decode("latin-1")
+    assert "chain=online" in text
+    assert len(re.findall(r"present=(\d+) goal=\S+ reply=ok misses=0 error=0", text)) == 4
+    assert "present=2048" in text and "present=1 " in text   # the emulator's horn positions
+    u = due.usart
+    assert u.rs485() and abs(u.baud() - 1e6) < 1
+    assert u.overruns == 0 and u.collisions == 0
+    # every instruction went through the emulator (the oracle) and it answered them
+    assert due.chain.transmissions == u.bursts > 50
+    assert not [e for e in due.chain.record.events if e["kind"] == "sim_link"]
+    sent = [r for r in due.chain.record.replies if r["fate"] == "sent"]
+    assert len(sent) > 200
+    # RTS0 high for exactly the burst: 10 bit times a byte at 1 Mbps
+    start, end = u.rts_high[-1]
+    assert (end - start) % 840 == 0 and end > start
+    # the first start bit after the control interrupt's entry (docs/virtual-due.md)
+    assert u.first_byte_delay and 10 * 84 < max(u.first_byte_delay[-20:]) < 100 * 84

@@ -23,6 +23,8 @@ from unicorn import arm_const as A
 from . import clock as clock_mod
 from . import cortex
 from . import peripherals as P
+from . import sdcard
+from . import usart
 from .clock import m3emu
 
 FLASH_BASE, FLASH_SIZE = 0x00080000, 512 * 1024
@@ -42,7 +44,7 @@ class DueFailure(Exception):
 
 
 class VirtualDue(object):
-    def __init__(self, elf, out_dir=None, seed=1, console_echo=None):
+    def __init__(self, elf, out_dir=None, seed=1, console_echo=None, chain=None, card=None):
         self.elf = elf
         self.img = m3emu.image(elf)
         self.out_dir = out_dir or os.path.join(os.path.dirname(os.path.abspath(elf)), "virtual_due")
@@ -91,6 +93,13 @@ class VirtualDue(object):
         self.trng = self._add(P.Trng(self, 0x400BC000, seed))
         self.spi = self._add(P.Spi(self, 0x40008000))
         self._add(P.Uotghs(self, 0x400AC000))
+        self.usart = self._add(usart.Usart(self, 0x40098000, chain))
+        # the WiFi shield's SD slot: chip select pin 4 = PC26, low = selected
+        self.card = sdcard.SdCard(card) if card else None
+        if self.card is not None:
+            pioc = self.pio["C"]
+            cs = 1 << 26
+            self.spi.devices.append((lambda: (pioc.osr & cs) and not (pioc.odsr & cs), self.card.exchange))
         self._models_sorted()
         self.unknown = {}         # peripheral page -> accesses to a region no model covers
         mu.mmio_map(PERIPH_BASE, PERIPH_SIZE, self._pread, None, self._pwrite, None)

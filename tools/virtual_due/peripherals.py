@@ -150,12 +150,15 @@ class Pio(Peripheral):
     def __init__(self, due, base, name):
         super().__init__(due, base)
         self.name = name
+        self.psr = 0xFFFFFFFF    # 1: the PIO drives the pin (PER), 0: a peripheral does (PDR)
         self.osr = 0
         self.odsr = 0
         self.inputs = 0xFFFFFFFF
         self.watchers = []      # fn(pio, odsr) on every output change
 
     def read(self, off, size):
+        if off == 0x08:
+            return self.psr
         if off == 0x18:
             return self.osr
         if off == 0x38:
@@ -165,7 +168,11 @@ class Pio(Peripheral):
         return super().read(off, size)
 
     def write(self, off, size, value):
-        if off == 0x10:
+        if off == 0x00:
+            self.psr |= value
+        elif off == 0x04:
+            self.psr &= ~value
+        elif off == 0x10:
             self.osr |= value
         elif off == 0x14:
             self.osr &= ~value
