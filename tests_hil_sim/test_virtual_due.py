@@ -124,3 +124,19 @@ def test_the_chain_comes_online_over_usart0_in_rs485_mode(due):
     assert (end - start) % 840 == 0 and end > start
     # the first start bit after the control interrupt's entry (docs/virtual-due.md)
     assert u.first_byte_delay and 10 * 84 < max(u.first_byte_delay[-20:]) < 100 * 84
+
+
+def test_loop_sleeps_when_nothing_is_waiting_and_still_answers_at_once(due):
+    asleep0, t0, instr0 = due.sleep_cycles, due.now, due.clock.c.instr
+    due.run(max_s=1.0, max_wall_s=240)
+    asleep = (due.sleep_cycles - asleep0) / float(due.now - t0)
+    # idle at 100 Hz with the chain online: most of the time in WFI (due_loop's due_sleep())
+    assert asleep > 0.5
+    assert due.clock.c.instr - instr0 < 0.5 * (due.now - t0)
+    due.console_out.clear()
+    t1 = due.now
+    due.type("status\n")
+    due.run(until=lambda d: b"ok status" in d.console_out, max_s=1.0, max_wall_s=120)
+    assert b"chain=online" in due.console_out
+    # 7 bytes in at 115 200 baud (0.6 ms), the reply's ~1 KB out (~90 ms): no sleep held it up
+    assert (due.now - t1) / 84e6 < 0.2

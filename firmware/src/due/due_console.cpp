@@ -46,6 +46,11 @@ size_t DueConsole::read(uint8_t* buf, size_t n) {
   return got;
 }
 
+bool DueConsole::has_input() const {
+  if (queue_.size() != 0) return true;
+  return !isr_feeds_ && Serial.available() > 0;
+}
+
 size_t DueConsole::write(const uint8_t* buf, size_t n) {
   if (!buf || n == 0) return 0;
   int room = Serial.availableForWrite();

@@ -33,6 +33,9 @@ class DueConsole : public hostlink::LinkStream {
   size_t write(const uint8_t* buf, size_t n) override;
   bool connected() override { return true; }
 
+  // Bytes waiting for read(): in the queue, or (before the hand-over) in the UART's ring.
+  bool has_input() const;
+
   // Bytes lost because loop() did not drain the queue in time.
   uint32_t dropped() const { return dropped_; }
   // A whole line for start-up messages (waits at most 40 ms for room; lines

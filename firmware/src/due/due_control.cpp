@@ -100,6 +100,9 @@ void due_control_stats(DueControlStats* out) {
 
 void due_watchdog_kick() { watchdogReset(); }
 
+// CMSIS __WFI(), spelled out: the same instruction
+void due_sleep() { __asm__ volatile("wfi" ::: "memory"); }
+
 bool due_reset_by_watchdog() {
   uint32_t type = (RSTC->RSTC_SR & RSTC_SR_RSTTYP_Msk) >> RSTC_SR_RSTTYP_Pos;
   return type == 2u;  // 0 power-up, 1 backup, 2 watchdog, 3 software, 4 NRST pin

@@ -28,6 +28,10 @@ void due_control_stats(DueControlStats* out);
 
 // Restart the hardware watchdog (loop context only: that is what it guards).
 void due_watchdog_kick();
+
+// Sleep until the next interrupt (WFI): SysTick's millisecond at the latest, or the control
+// timer, or a console byte. The watchdog does not count the sleep (WDIDLEHLT).
+void due_sleep();
 // True if the last reset came from the watchdog (a hung loop).
 bool due_reset_by_watchdog();
 

@@ -32,7 +32,11 @@ void due_setup() {
   due_watchdog_kick();
 }
 
+// loop() polls; when it has nothing waiting (no console input, no run being checked) the
+// core sleeps until the next interrupt brings something: SysTick within a millisecond, the
+// control timer, a console byte. Work that loop() spreads over calls waits at most that.
 void due_loop() {
   g_app.loop();
   due_watchdog_kick();
+  if (!g_board.serial_console().has_input() && !g_app.checking()) due_sleep();
 }
