@@ -315,14 +315,23 @@ class VirtualDue(object):
     def symbol(self, name):
         return self.img.addr(name)
 
-    def stack_high_water(self):
-        """Bytes of RAM above static RAM ever written (stack from the top, heap from _ebss): RAM
-        starts zeroed here, so the distance from the initial SP down to the lowest non-zero
-        byte above _ebss. A heap block (the SD library's SdFile) counts as stack."""
+    def ram_high_water(self):
+        """(stack, heap) bytes ever used above static RAM. RAM starts zeroed here; the heap
+        grows up from _ebss, the stack down from the initial SP, and the longest run of bytes
+        still zero between them is what neither ever reached."""
         ebss = (self.img.addr("_ebss") + 3) & ~3
         top = struct.unpack("<I", bytes(self._flash[0:4]))[0]
         data = bytes(self.mu.mem_read(ebss, top - ebss))
-        i = 0
-        while i < len(data) and data[i] == 0:
-            i += 1
-        return top - (ebss + i)
+        best = (0, 0)
+        i, n = 0, len(data)
+        while i < n:
+            if data[i] == 0:
+                j = i
+                while j < n and data[j] == 0:
+                    j += 1
+                if j - i > best[1] - best[0]:
+                    best = (i, j)
+                i = j
+            else:
+                i += 1
+        return n - best[1], best[0]

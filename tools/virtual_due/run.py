@@ -2,6 +2,7 @@
 """Runs the Due image in the virtual Due and reports how far it got (developer's PC).
 
   tools/virtual_due/run.py [ELF] [--seconds S] [--until TEXT] [--pty] [--type TEXT] [--wall S]
+                           [--card IMAGE [--new-card CFG]] [--chain] [--realtime]
 
 ELF defaults to build/due/perseus-due.elf (make due). The console (the programming port's
 UART) is printed when the run ends; with --pty it is also a pseudo-terminal whose path is
@@ -10,20 +11,28 @@ printed first, so a terminal or host_tools' link client can talk to the firmware
 to the console once --until's text has appeared (at once without --until), and the run then
 lasts --seconds.
 
+--card puts an SD card backed by IMAGE (FAT16/FAT32) in the slot; --new-card CFG first makes
+IMAGE (it must not exist) with CFG as its PERSEUS.CFG. --chain connects the XH430 chain emulator
+(ids 1-4, tests_hil_sim/emulator, in simulated time) to USART0. --realtime (the default with
+--pty) keeps the simulated clock from running ahead of the wall clock, so a host program on the
+pty sees the firmware's times.
+
 Exit status: 0 the run ended as asked; 1 the image failed (watchdog, reset, fault: the reason
 is printed); 2 bad argument or no ELF; 3 --until's text never came within --seconds.
 """
 import argparse
 import os
 import sys
+import signal
 import time
+import tty
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.dirname(HERE))
 
 from virtual_due.machine import DueFailure, VirtualDue  # noqa: E402
-from virtual_due import cortex  # noqa: E402
+from virtual_due import cortex, sdcard  # noqa: E402
 
 
 def report(due, wall):
@@ -41,8 +50,9 @@ def report(due, wall):
     if due.wdt.min_margin is not None:
         lines.append("virtual-due: watchdog margin %.3f s (period %.3f s)" % (
             due.wdt.min_margin / 84e6, due.wdt.period() / 84e6))
-    lines.append("virtual-due: stack + heap high-water %d B, TRNG words %d, SPI bytes %d" % (
-        due.stack_high_water(), due.trng.words, due.spi.bytes))
+    stack, heap = due.ram_high_water()
+    lines.append("virtual-due: stack high-water %d B, heap %d B, TRNG words %d, SPI bytes %d" % (
+        stack, heap, due.trng.words, due.spi.bytes))
     if due.unknown:
         lines.append("virtual-due: accesses to unmodelled peripherals: %s" % ", ".join(
             "0x%08x x%d" % kv for kv in sorted(due.unknown.items())))
@@ -58,6 +68,11 @@ def main(argv=None):
     ap.add_argument("--type", help="console input (\\n = newline), sent after --until's text")
     ap.add_argument("--pty", action="store_true", help="also put the console on a pseudo-terminal")
     ap.add_argument("--seed", type=int, default=1, help="TRNG seed (default 1)")
+    ap.add_argument("--card", help="SD card image (FAT16/FAT32)")
+    ap.add_argument("--new-card", metavar="CFG", help="make --card's image first, with this PERSEUS.CFG file")
+    ap.add_argument("--chain", action="store_true", help="the XH430 chain emulator (ids 1-4) on USART0")
+    ap.add_argument("--bus-baud", type=int, default=1000000, help="the chain's baud at start (default 1000000)")
+    ap.add_argument("--realtime", action="store_true", help="simulated time no faster than wall time")
     try:
         args = ap.parse_args(argv)
     except SystemExit as e:
@@ -68,10 +83,32 @@ def main(argv=None):
     if args.seconds <= 0:
         print("virtual-due: --seconds must be above 0, not %g" % args.seconds, file=sys.stderr)
         return 2
+    if args.new_card:
+        if not args.card:
+            print("virtual-due: --new-card needs --card IMAGE", file=sys.stderr)
+            return 2
+        try:
+            with open(args.new_card) as f:
+                cfg = f.read()
+            sdcard.make_image(args.card, {"PERSEUS.CFG": cfg})
+        except (OSError, FileExistsError) as e:
+            print("virtual-due: cannot make the card image: %s" % e, file=sys.stderr)
+            return 2
+    if args.card and not os.path.isfile(args.card):
+        print("virtual-due: no card image %s" % args.card, file=sys.stderr)
+        return 2
+    chain = None
+    if args.chain:
+        sys.path.insert(0, os.path.join(ROOT, "tests_hil_sim"))
+        from emulator.simtime import SimChain
+        import rig
+        chain = SimChain(start_s=1.0, ids=(1, 2, 3, 4), baud=args.bus_baud, positions=rig.DEFAULT_POSITIONS)
+    realtime = args.realtime or args.pty
     master = None
     echo = None
     if args.pty:
         master, slave = os.openpty()
+        tty.setraw(slave)     # no echo of the firmware's output back into its input
         os.set_blocking(master, False)
         print("virtual-due: console on %s" % os.ttyname(slave), flush=True)
 
@@ -80,11 +117,16 @@ def main(argv=None):
                 os.write(master, bytes([b]))
             except OSError:
                 pass
-    due = VirtualDue(args.elf, seed=args.seed, console_echo=echo)
+    due = VirtualDue(args.elf, seed=args.seed, console_echo=echo, chain=chain, card=args.card)
+    wall0 = time.monotonic()
     typed = [False]
     pending = (args.type or "").replace("\\n", "\n")
 
     def poll(d):
+        if realtime:
+            ahead = d.sim_s() - (time.monotonic() - wall0)
+            if ahead > 0.002:
+                time.sleep(min(ahead, 0.02))
         if pending and not typed[0] and (args.until is None or args.until.encode() in d.console_out):
             d.type(pending)
             typed[0] = True
@@ -100,6 +142,9 @@ def main(argv=None):
     if args.until:
         want = args.until.encode()
         until = (lambda d: want in d.console_out and (not pending or typed[0])) if not pending else None
+    def _end(signum, frame):
+        raise KeyboardInterrupt()
+    signal.signal(signal.SIGTERM, _end)   # a SIGTERM ends the run with the report, as Ctrl-C does
     t0 = time.monotonic()
     rc = 0
     try:
@@ -107,12 +152,20 @@ def main(argv=None):
     except DueFailure as e:
         print("virtual-due: FAILED: %s" % e)
         rc = 1
+    except KeyboardInterrupt:   # Ctrl-C or SIGTERM: end the run, report as usual
+        print("virtual-due: interrupted")
     wall = time.monotonic() - t0
     sys.stdout.write(bytes(due.console_out).decode("latin-1"))
     if due.console_out and not due.console_out.endswith(b"\n"):
         sys.stdout.write("\n")
     for line in report(due, wall):
         print(line)
+    if chain is not None:
+        print("virtual-due: bus: %d transmissions to the chain, %d replies, %d overruns, %d collisions" % (
+            chain.transmissions, len(chain.record.replies), due.usart.overruns, due.usart.collisions))
+    if due.card is not None:
+        print("virtual-due: card: %d block reads, %d block writes" % (due.card.reads, due.card.writes))
+        due.card.close()
     print("virtual-due: ended at %s" % due.where())
     if rc == 0 and args.until and args.until.encode() not in due.console_out:
         print("virtual-due: '%s' did not appear within %g s" % (args.until, args.seconds))
