@@ -44,7 +44,7 @@ class DueFailure(Exception):
 
 
 class VirtualDue(object):
-    def __init__(self, elf, out_dir=None, seed=1, console_echo=None, chain=None, card=None):
+    def __init__(self, elf, out_dir=None, seed=1, console_echo=None, chain=None, card=None, wifi=None):
         self.elf = elf
         self.img = m3emu.image(elf)
         self.out_dir = out_dir or os.path.join(os.path.dirname(os.path.abspath(elf)), "virtual_due")
@@ -100,6 +100,14 @@ class VirtualDue(object):
             pioc = self.pio["C"]
             cs = 1 << 26
             self.spi.devices.append((lambda: (pioc.osr & cs) and not (pioc.odsr & cs), self.card.exchange))
+        # the WiFi shield: chip select pin 10 = PC29, its handshake pin 7 = PC23 low = ready
+        self.wifi = wifi
+        self._wifi_at = 0
+        if wifi is not None:
+            pioc = self.pio["C"]
+            ss = 1 << 29
+            pioc.inputs &= ~(1 << 23)
+            self.spi.devices.append((lambda: (pioc.osr & ss) and not (pioc.odsr & ss), wifi.exchange))
         self._models_sorted()
         self.unknown = {}         # peripheral page -> accesses to a region no model covers
         mu.mmio_map(PERIPH_BASE, PERIPH_SIZE, self._pread, None, self._pwrite, None)
@@ -222,6 +230,9 @@ class VirtualDue(object):
         self.scs.advance(now)
         for m in self.models:
             m.advance(now)
+        if self.wifi is not None and now - self._wifi_at >= 42000:   # every 0.5 ms
+            self._wifi_at = now
+            self.wifi.service()
 
     def _wakeable(self):
         """WFI wakes on any pending enabled interrupt, whatever PRIMASK says."""

@@ -32,7 +32,7 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.dirname(HERE))
 
 from virtual_due.machine import DueFailure, VirtualDue  # noqa: E402
-from virtual_due import cortex, sdcard  # noqa: E402
+from virtual_due import cortex, sdcard, wifi  # noqa: E402
 
 
 def report(due, wall):
@@ -73,6 +73,8 @@ def main(argv=None):
     ap.add_argument("--chain", action="store_true", help="the XH430 chain emulator (ids 1-4) on USART0")
     ap.add_argument("--bus-baud", type=int, default=1000000, help="the chain's baud at start (default 1000000)")
     ap.add_argument("--realtime", action="store_true", help="simulated time no faster than wall time")
+    ap.add_argument("--wifi", action="store_true", help="the WiFi shield, its server bridged to localhost")
+    ap.add_argument("--tcp-port", type=int, default=0, help="with --wifi: the localhost port (default: any free)")
     try:
         args = ap.parse_args(argv)
     except SystemExit as e:
@@ -117,12 +119,18 @@ def main(argv=None):
                 os.write(master, bytes([b]))
             except OSError:
                 pass
-    due = VirtualDue(args.elf, seed=args.seed, console_echo=echo, chain=chain, card=args.card)
+    shield = wifi.WifiShield(args.tcp_port) if args.wifi else None
+    due = VirtualDue(args.elf, seed=args.seed, console_echo=echo, chain=chain, card=args.card, wifi=shield)
     wall0 = time.monotonic()
     typed = [False]
     pending = (args.type or "").replace("\\n", "\n")
 
+    announced = [False]
+
     def poll(d):
+        if shield is not None and shield.bridge_port and not announced[0]:
+            print("virtual-due: WiFi server on 127.0.0.1:%d" % shield.bridge_port, flush=True)
+            announced[0] = True
         if realtime:
             ahead = d.sim_s() - (time.monotonic() - wall0)
             if ahead > 0.002:
