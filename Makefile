@@ -7,7 +7,7 @@ BUILD  := build/native
 M3     := build/m3
 ASAN   := build/asan
 
-.PHONY: all deps native m3 due test test-native test-asan test-fuzz test-python check-deps sim bench bench-full clean
+.PHONY: all deps native m3 due due-sim test test-native test-asan test-fuzz test-python check-deps sim bench bench-full clean
 
 all: native
 
@@ -35,6 +35,11 @@ m3: deps
 # sources found on the machine (docs/building.md section 10; exit 3 = sources absent)
 due:
 	$(PYTHON) scripts/due_build.py
+
+# the push of `make sim` on the Due image in the virtual Due, over its WiFi, at 1 Mbps and
+# 57 600 baud (docs/virtual-due.md; exit 3 = SAM sources absent)
+due-sim: deps
+	$(PY) tools/virtual_due/due_sim.py
 
 test-native: native
 	ctest --test-dir $(BUILD) --output-on-failure -j2

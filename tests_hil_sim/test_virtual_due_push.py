@@ -52,16 +52,16 @@ def test_the_push_maneuver_runs_on_the_due_image_over_the_console(tmp_path):
                 break
             time.sleep(0.1)
         assert pty, "run.py printed no pty"
-        # as after a reset of the real board: wait for the ready banner before talking
+        # as after a reset of the real board: wait for the chain's bring-up before a run
         fd = os.open(pty, os.O_RDWR | os.O_NOCTTY)
         try:
             seen, t_end = b"", time.monotonic() + 120
-            while not re.search(rb"\* perseus ready[^\n]*\n", seen) and time.monotonic() < t_end:
+            while b"* chain ok bring-up: done" not in seen and time.monotonic() < t_end:
                 if select.select([fd], [], [], 1.0)[0]:
                     seen += os.read(fd, 4096)
         finally:
             os.close(fd)
-        assert b"* perseus ready" in seen
+        assert b"* perseus ready" in seen and b"* chain ok bring-up: done" in seen
         push = subprocess.run([PY, os.path.join(ROOT, "host_tools/push_traj.py"), traj, "--port", pty,
                                "--name", "PUSH", "--run", "--log-out", str(tmp_path / "run.csv")],
                               capture_output=True, text=True, timeout=300)
@@ -88,3 +88,16 @@ def test_the_push_maneuver_runs_on_the_due_image_over_the_console(tmp_path):
     assert "FAILED" not in report
     assert re.search(r"TC5 \(control\): \d+ entries, longest [\d.]+ us", report)
     assert re.search(r"bus: \d+ transmissions to the chain, \d+ replies, 0 overruns, 0 collisions", report)
+
+
+def test_make_due_sim_pushes_over_the_virtual_wifi_with_authentication(tmp_path):
+    p = subprocess.run([PY, os.path.join(ROOT, "tools/virtual_due/due_sim.py"), "--out", str(tmp_path),
+                        "--bauds", "1000000"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-2000:]
+    m = re.search(r"summary: push smooth at 1000000 baud on the Due image: .* waypoints passed (\d+)/(\d+) \(device\), "
+                  r"stops between waypoints 0, .*longest control interrupt ([\d.]+) µs, longest loop\(\) ([\d.]+) µs, "
+                  r"stack high-water (\d+) B, heap (\d+) B, watchdog margin ([\d.]+) s", p.stdout)
+    assert m, p.stdout[-3000:]
+    assert m.group(1) == m.group(2)
+    assert 0 < float(m.group(3)) < 10000 and 0 < int(m.group(5)) < 20000 and float(m.group(7)) > 0
+    assert "arm: stored PUSH" in p.stdout and "run finished" in p.stdout

@@ -113,6 +113,15 @@ class VirtualDue(object):
         mu.mmio_map(PERIPH_BASE, PERIPH_SIZE, self._pread, None, self._pwrite, None)
         mu.mmio_map(SYS_BASE, SYS_SIZE, self._sread, None, self._swrite, None)
         mu.hook_add(uc.UC_HOOK_INTR, self._on_intr)
+        # loop() is inlined into the core's main(); its iterations are timed from one call of
+        # serialEventRun() (which main() makes after every loop()) to the next, sleep excluded
+        self.loop_max = 0
+        self.loop_max_at = 0
+        self.loop_calls = 0
+        self._loop_mark = None
+        if "_Z14serialEventRunv" in self.img.symbols:
+            a = self.img.addr("_Z14serialEventRunv") & ~1
+            mu.hook_add(uc.UC_HOOK_CODE, self._on_loop_mark, begin=a, end=a)
         # reset: SP and PC from the vector table at 0 (flash, booted from flash)
         sp, pc = struct.unpack("<II", bytes(self._flash[0:8]))
         mu.reg_write(A.UC_ARM_REG_SP, sp)
@@ -203,6 +212,16 @@ class VirtualDue(object):
             d = self.now - t0
             if d > self.isr_max.get(e, 0):
                 self.isr_max[e] = d
+
+    def _on_loop_mark(self, mu, addr, size, _):
+        now, asleep = self.now, self.sleep_cycles
+        if self._loop_mark is not None:
+            d = (now - self._loop_mark[0]) - (asleep - self._loop_mark[1])
+            if d > self.loop_max:
+                self.loop_max = d
+                self.loop_max_at = self._loop_mark[0]
+            self.loop_calls += 1
+        self._loop_mark = (now, asleep)
 
     def _on_intr(self, mu, intno, _):
         if intno == cortex.EXCP_EXCEPTION_EXIT:

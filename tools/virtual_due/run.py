@@ -47,6 +47,9 @@ def report(due, wall):
     for e in sorted(due.isr_count):
         lines.append("virtual-due: %s: %d entries, longest %.1f us" % (
             names.get(e, "exception %d" % e), due.isr_count[e], due.isr_max.get(e, 0) * 1e6 / 84e6))
+    if due.loop_calls:
+        lines.append("virtual-due: loop(): %d calls, longest %.1f us awake (interrupts included), at %.3f s" % (
+            due.loop_calls, due.loop_max * 1e6 / 84e6, due.loop_max_at / 84e6))
     if due.wdt.min_margin is not None:
         lines.append("virtual-due: watchdog margin %.3f s (period %.3f s)" % (
             due.wdt.min_margin / 84e6, due.wdt.period() / 84e6))
@@ -74,6 +77,7 @@ def main(argv=None):
     ap.add_argument("--bus-baud", type=int, default=1000000, help="the chain's baud at start (default 1000000)")
     ap.add_argument("--realtime", action="store_true", help="simulated time no faster than wall time")
     ap.add_argument("--wifi", action="store_true", help="the WiFi shield, its server bridged to localhost")
+    ap.add_argument("--record", help="with --chain: write the emulator's record here at the end (CSV, as the rig's)")
     ap.add_argument("--tcp-port", type=int, default=0, help="with --wifi: the localhost port (default: any free)")
     try:
         args = ap.parse_args(argv)
@@ -128,7 +132,10 @@ def main(argv=None):
     announced = [False]
 
     def poll(d):
-        if shield is not None and shield.bridge_port and not announced[0]:
+        # the port is announced once a push can run: the server is up and (with the chain) the
+        # chain's bring-up is done, as a host would wait for both on the real arm
+        if shield is not None and shield.bridge_port and not announced[0] and \
+                (chain is None or b"bring-up: done" in d.console_out):
             print("virtual-due: WiFi server on 127.0.0.1:%d" % shield.bridge_port, flush=True)
             announced[0] = True
         if realtime:
@@ -146,13 +153,17 @@ def main(argv=None):
             if data:
                 d.type(data)
 
-    until = None
-    if args.until:
-        want = args.until.encode()
-        until = (lambda d: want in d.console_out and (not pending or typed[0])) if not pending else None
+    want = args.until.encode() if args.until and not pending else None
+
+    def until(d):
+        return ended[0] or (want is not None and want in d.console_out)
+    # a SIGTERM ends the run with the report, as Ctrl-C does (a flag: the signal may come while
+    # unicorn is inside a callback, where an exception would be lost)
+    ended = [False]
+
     def _end(signum, frame):
-        raise KeyboardInterrupt()
-    signal.signal(signal.SIGTERM, _end)   # a SIGTERM ends the run with the report, as Ctrl-C does
+        ended[0] = True
+    signal.signal(signal.SIGTERM, _end)
     t0 = time.monotonic()
     rc = 0
     try:
@@ -168,6 +179,8 @@ def main(argv=None):
         sys.stdout.write("\n")
     for line in report(due, wall):
         print(line)
+    if chain is not None and args.record:
+        chain.record.write_csv(args.record)
     if chain is not None:
         print("virtual-due: bus: %d transmissions to the chain, %d replies, %d overruns, %d collisions" % (
             chain.transmissions, len(chain.record.replies), due.usart.overruns, due.usart.collisions))
@@ -175,6 +188,8 @@ def main(argv=None):
         print("virtual-due: card: %d block reads, %d block writes" % (due.card.reads, due.card.writes))
         due.card.close()
     print("virtual-due: ended at %s" % due.where())
+    if ended[0]:
+        print("virtual-due: ended by SIGTERM")
     if rc == 0 and args.until and args.until.encode() not in due.console_out:
         print("virtual-due: '%s' did not appear within %g s" % (args.until, args.seconds))
         rc = 3

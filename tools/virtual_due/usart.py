@@ -46,6 +46,15 @@ class Usart(Peripheral):
             return None
         return MCK_HZ / (16.0 * (cd + fp / 8.0))
 
+    def line_baud(self):
+        """The rate the servos hear: the divisor's rate (57 600 comes out as 57 613) is heard as
+        the nearest XH430 rate when within 2 %, as a UART pair tolerates; else as it is."""
+        b = self.baud()
+        rates = getattr(self.chain, "BAUD_RATES", None) or (9600, 57600, 115200, 1000000, 2000000, 3000000,
+                                                              4000000, 4500000)
+        near = min(rates, key=lambda r: abs(r - b))
+        return near if abs(near - b) <= 0.02 * near else int(round(b))
+
     def byte_cycles(self):
         b = self.baud()
         return int(round(10 * MCK_HZ / b)) if b else None
@@ -89,7 +98,7 @@ class Usart(Peripheral):
             self.collisions += 1
         if self.chain is None or not self.burst:
             return
-        baud = int(round(self.baud()))
+        baud = self.line_baud()
         replies = self.chain.transmit(self._s(self.burst_start), baud, bytes(self.burst))
         for start_s, rbaud, pkt in replies:
             t = self._cycles(start_s)
