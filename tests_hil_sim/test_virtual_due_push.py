@@ -100,4 +100,7 @@ def test_make_due_sim_pushes_over_the_virtual_wifi_with_authentication(tmp_path)
     assert m, p.stdout[-3000:]
     assert m.group(1) == m.group(2)
     assert 0 < float(m.group(3)) < 10000 and 0 < int(m.group(5)) < 20000 and float(m.group(7)) > 0
+    # no loop() call over 20 ms (host_tools/perseus/m3emu.py LOOP_BUDGET_MS): the upload over the
+    # WiFi shield, one SPI command a byte, held one call 68 ms before DUE_TCP_READ_PER_LOOP
+    assert float(m.group(4)) < 20000
     assert "arm: stored PUSH" in p.stdout and "run finished" in p.stdout

@@ -117,6 +117,8 @@ class VirtualDue(object):
         # serialEventRun() (which main() makes after every loop()) to the next, sleep excluded
         self.loop_max = 0
         self.loop_max_at = 0
+        self.loop_max_where = {}   # function -> slices that ended in it, in the longest loop() call
+        self._loop_hist = {}
         self.loop_calls = 0
         self._loop_mark = None
         if "_Z14serialEventRunv" in self.img.symbols:
@@ -220,7 +222,9 @@ class VirtualDue(object):
             if d > self.loop_max:
                 self.loop_max = d
                 self.loop_max_at = self._loop_mark[0]
+                self.loop_max_where = self._loop_hist
             self.loop_calls += 1
+        self._loop_hist = {}
         self._loop_mark = (now, asleep)
 
     def _on_intr(self, mu, intno, _):
@@ -313,6 +317,8 @@ class VirtualDue(object):
                 continue
             self._in_run = False
             self.slices += 1
+            f = self.img.function_at(mu.reg_read(A.UC_ARM_REG_PC))
+            self._loop_hist[f] = self._loop_hist.get(f, 0) + 1
             if self.clock.c.hit or self._stop_reason == "return" or self.failure:
                 continue
             pc = mu.reg_read(A.UC_ARM_REG_PC)

@@ -35,6 +35,16 @@ from virtual_due.machine import DueFailure, VirtualDue  # noqa: E402
 from virtual_due import cortex, sdcard, wifi  # noqa: E402
 
 
+def cortex_free_name(mangled):
+    """A function's name for a report line (demangled when c++filt is there)."""
+    try:
+        import subprocess
+        p = subprocess.run(["arm-none-eabi-c++filt", mangled], capture_output=True, text=True, timeout=5)
+        return p.stdout.strip() or mangled
+    except (OSError, subprocess.SubprocessError):
+        return mangled
+
+
 def report(due, wall):
     c = due.clock.c
     lines = ["virtual-due: %.3f s simulated, %d instructions in %.1f s wall: %.2f M instructions/s, "
@@ -50,6 +60,9 @@ def report(due, wall):
     if due.loop_calls:
         lines.append("virtual-due: loop(): %d calls, longest %.1f us awake (interrupts included), at %.3f s" % (
             due.loop_calls, due.loop_max * 1e6 / 84e6, due.loop_max_at / 84e6))
+        top = sorted(due.loop_max_where.items(), key=lambda kv: -kv[1])[:4]
+        lines.append("virtual-due: the longest loop() call, where its slices ended: %s" % ", ".join(
+            "%s x%d" % (cortex_free_name(f), n) for f, n in top))
     if due.wdt.min_margin is not None:
         lines.append("virtual-due: watchdog margin %.3f s (period %.3f s)" % (
             due.wdt.min_margin / 84e6, due.wdt.period() / 84e6))

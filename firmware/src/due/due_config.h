@@ -89,6 +89,12 @@
 #endif
 #define DUE_TCP_POLL_MS 100           // accept / connection state asked this often
 #define DUE_TCP_READ_BURST 64         // bytes fetched from the shield per read()
+// Bytes fetched from the shield in one loop() call, all sessions together: each costs a whole
+// SPI command (GET_DATA, about 70 us on the virtual Due, more with the SPI clock), so an upload
+// read without a bound kept one loop() call busy 68 ms; 128 keeps it near 10 ms.
+#ifndef DUE_TCP_READ_PER_LOOP
+#define DUE_TCP_READ_PER_LOOP 128
+#endif
 #define DUE_TCP_WRITE_CHUNK 256       // bytes per WiFiClient write (each may block)
 
 // --- entropy: the TRNG has a word every 84 clocks; give up after this many polls

@@ -36,6 +36,7 @@ void due_setup() {
 // core sleeps until the next interrupt brings something: SysTick within a millisecond, the
 // control timer, a console byte. Work that loop() spreads over calls waits at most that.
 void due_loop() {
+  due_net_new_pass();
   g_app.loop();
   due_watchdog_kick();
   if (!g_board.serial_console().has_input() && !g_app.checking()) due_sleep();

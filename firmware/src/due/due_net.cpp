@@ -97,8 +97,15 @@ bool DueTcpSlot::note_half_closed(uint32_t now_ms) {
   return now_ms - half_closed_since_ < kHalfCloseGraceMs;
 }
 
+// What the slots may still fetch in this loop() call (due_net_new_pass()).
+static size_t g_read_left = DUE_TCP_READ_PER_LOOP;
+
+void due_net_new_pass() { g_read_left = DUE_TCP_READ_PER_LOOP; }
+
 size_t DueTcpSlot::read(uint8_t* buf, size_t n) {
   if (!connected() || !buf || n == 0 || !shield_ready()) return 0;
+  if (g_read_left == 0) return 0;  // the rest next loop() call: the shield keeps it
+  if (n > g_read_left) n = g_read_left;
   uint8_t sock = static_cast<uint8_t>(sock_);
   uint16_t avail = ServerDrv::availData(sock);
   if (avail == 0) {
@@ -111,6 +118,7 @@ size_t DueTcpSlot::read(uint8_t* buf, size_t n) {
   // many bytes it got nor bounds what the shield sends into buf.
   size_t got = 0;
   while (got < k && ServerDrv::getData(sock, &buf[got], 0)) ++got;
+  g_read_left -= got;
   return got;
 }
 

@@ -50,6 +50,9 @@ class DueTcpSlot : public hostlink::LinkStream {
   uint32_t peer_;   // the peer's IPv4 address, 0 if the shield did not say
 };
 
+// A new loop() call: the bytes the slots may fetch from the shield in it (DUE_TCP_READ_PER_LOOP).
+void due_net_new_pass();
+
 // The link's sessions and its stop gate (the last slot).
 #define DUE_TCP_SLOTS (LINK_MAX_TCP_SESSIONS + 1)
 
