@@ -104,11 +104,13 @@ def one_run(a, baud, traj_path, elf, traj):
     finals = " ".join("%d:%+d" % (i, e) for i, e in sorted(s["final_error"].items()))
     print("summary: %s smooth at %d baud on the Due image: planned %.3f s, actual %.3f s (%+.1f %%), "
           "waypoints passed %s (device), stops between waypoints %d, largest tracking error %d counts, "
-          "final error %s; longest control interrupt %s µs, longest loop() %s µs, stack high-water %s B, "
-          "heap %s B, watchdog margin %s s; %.0f s wall" % (
+          "final error %s; longest control interrupt %s µs (%s µs after the bring-up), longest loop() %s µs, "
+          "stack high-water %s B, heap %s B, watchdog margin %s s; %.0f s wall" % (
               a.preset, baud, planned / 1000.0, s["actual_ms"] / 1000.0,
               100.0 * (s["actual_ms"] - planned) / planned, passed or "?", s["stops"], s["max_tracking"], finals,
               figure(report, r"TC5 \(control\): \d+ entries, longest ([\d.]+) us"),
+              figure(report, r"TC5 \(control\) after the bring-up: longest ([\d.]+) us",
+                     figure(report, r"TC5 \(control\): \d+ entries, longest ([\d.]+) us")),
               figure(report, r"loop\(\): \d+ calls, longest ([\d.]+) us"),
               figure(report, r"stack high-water (\d+) B"), figure(report, r"heap (\d+) B"),
               figure(report, r"watchdog margin ([\d.]+) s"), wall), flush=True)

@@ -74,6 +74,7 @@ class VirtualDue(object):
         self.isr_open = {}        # exception -> clock at entry (innermost entry)
         self.isr_max = {}         # exception -> longest entry-to-exit, cycles
         self.isr_count = {}
+        self.isr_max_since = {}   # the same, since mark() (e.g. after the chain's bring-up)
         self._stop_reason = None
         self._in_run = False
         self.models = []
@@ -214,6 +215,8 @@ class VirtualDue(object):
             d = self.now - t0
             if d > self.isr_max.get(e, 0):
                 self.isr_max[e] = d
+            if d > self.isr_max_since.get(e, 0):
+                self.isr_max_since[e] = d
 
     def _on_loop_mark(self, mu, addr, size, _):
         now, asleep = self.now, self.sleep_cycles
@@ -344,6 +347,10 @@ class VirtualDue(object):
     # --- figures --------------------------------------------------------------------
     def sim_s(self):
         return self.now / clock_mod.MCK_HZ
+
+    def mark(self):
+        """Start the isr_max_since figures afresh (a phase begins)."""
+        self.isr_max_since = {}
 
     def isr_max_us(self, irq):
         return self.isr_max.get(cortex.IRQ_BASE + irq, 0) * 1e6 / clock_mod.MCK_HZ

@@ -57,6 +57,10 @@ def report(due, wall):
     for e in sorted(due.isr_count):
         lines.append("virtual-due: %s: %d entries, longest %.1f us" % (
             names.get(e, "exception %d" % e), due.isr_count[e], due.isr_max.get(e, 0) * 1e6 / 84e6))
+    tc5 = cortex.IRQ_BASE + 32
+    if due.isr_max_since.get(tc5) is not None and due.isr_max_since.get(tc5) != due.isr_max.get(tc5):
+        lines.append("virtual-due: TC5 (control) after the bring-up: longest %.1f us (%d cycles)" % (
+            due.isr_max_since[tc5] * 1e6 / 84e6, due.isr_max_since[tc5]))
     if due.loop_calls:
         lines.append("virtual-due: loop(): %d calls, longest %.1f us awake (interrupts included), at %.3f s" % (
             due.loop_calls, due.loop_max * 1e6 / 84e6, due.loop_max_at / 84e6))
@@ -151,6 +155,7 @@ def main(argv=None):
                 (chain is None or b"bring-up: done" in d.console_out):
             print("virtual-due: WiFi server on 127.0.0.1:%d" % shield.bridge_port, flush=True)
             announced[0] = True
+            d.mark()   # the control interrupt's figure after the bring-up: the push's own cycles
         if realtime:
             ahead = d.sim_s() - (time.monotonic() - wall0)
             if ahead > 0.002:
