@@ -1,0 +1,123 @@
+"""Faults on the Due image in the virtual Due, as test_loop_faults.py has them on native: a servo
+removed, a burst of CRC errors, an overload, mid-run, are reported with the servo's id and the
+run ends; the firmware keeps answering over the virtual WiFi. The virtual Due runs in a thread, paced to wall time; the test talks to it with
+host_tools' Link over the shield's localhost bridge, authenticated.
+Skipped, in one line, where the SAM core / WiFi / SD sources are absent."""
+import os
+import re
+import secrets
+import sys
+import threading
+import time
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+sys.path.insert(0, os.path.join(ROOT, "host_tools"))
+import due_build  # noqa: E402
+
+try:
+    due_build.locate()
+except due_build.SourcesMissing:
+    pytest.skip("Arduino SAM core 1.6.12 / WiFi 1.2.7 / SD 1.3.0 sources absent (ARDUINO_SAM_DIR etc.): "
+                "no Due image for the virtual Due", allow_module_level=True)
+
+import loop_util as lu  # noqa: E402
+from emulator.simtime import SimChain  # noqa: E402
+from perseus.link import Link  # noqa: E402
+from virtual_due import sdcard, wifi  # noqa: E402
+from virtual_due.machine import VirtualDue  # noqa: E402
+
+
+class Running(object):
+    """The virtual Due in a thread, its simulated clock no faster than the wall clock."""
+
+    def __init__(self, tmp_path):
+        out = os.path.join(ROOT, "build/due")
+        assert due_build.main(["--out", out]) == 0
+        self.key = secrets.token_bytes(32)
+        card = str(tmp_path / "card.img")
+        sdcard.make_image(card, {"PERSEUS.CFG": "control_hz = 100\nbus_baud = 1000000\nwifi_ssid = LabNet\n"
+                                                "wifi_password = virtual-due-net\nlink_key = %s\n" % self.key.hex()})
+        self.chain = SimChain(start_s=1.0, ids=(1, 2, 3, 4), baud=1000000, positions=lu.push_start_positions())
+        self.shield = wifi.WifiShield(0)
+        self.due = VirtualDue(os.path.join(out, "perseus-due.elf"), chain=self.chain, card=card, wifi=self.shield)
+        self.stop = False
+        self.error = None
+        self.thread = threading.Thread(target=self._run, name="virtual-due", daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        wall0 = time.monotonic()
+
+        def poll(d):
+            ahead = d.sim_s() - (time.monotonic() - wall0)
+            if ahead > 0.002:
+                time.sleep(min(ahead, 0.02))
+        try:
+            self.due.run(until=lambda d: self.stop, max_s=600, max_wall_s=600, poll=poll)
+        except Exception as e:  # reported by the test, not lost in the thread
+            self.error = e
+
+    def wait_ready(self, timeout=120):
+        t_end = time.monotonic() + timeout
+        while time.monotonic() < t_end and self.error is None:
+            if self.shield.bridge_port and b"bring-up: done" in self.due.console_out:
+                return self.shield.bridge_port
+            time.sleep(0.05)
+        raise AssertionError("the virtual Due did not come up: %s\n%s" % (
+            self.error, bytes(self.due.console_out).decode("latin-1")[-2000:]))
+
+    def close(self):
+        self.stop = True
+        self.thread.join(timeout=60)
+        self.shield.close()
+
+
+def _inject(chain, kind):
+    """Apply the fault; (actuator id, kind of the emulator's record event that marks it)."""
+    if kind == "removed":
+        chain.remove(2)
+        return 2, "fault"
+    if kind == "crc-burst":
+        chain.corrupt_replies(2, 20)
+        return 2, "fault"
+    chain.raise_hardware_error(3, "overload")
+    return 3, "hardware_error"
+
+
+@pytest.mark.parametrize("kind", ["removed", "crc-burst", "overload"])
+def test_a_fault_mid_run_is_reported_with_the_servo_id_and_the_run_ends(tmp_path, kind):
+    vd = Running(tmp_path)
+    try:
+        port = vd.wait_ready()
+        link = Link.tcp("127.0.0.1", port, timeout=20)
+        link.authenticate(vd.key)
+        reply = link.upload("PUSH", lu.preset("push"), timeout=60)
+        assert reply.text.startswith("stored"), reply.line
+        t_cmd, seen = lu.run_to_waypoint(link, "PUSH", 5)
+        dxl_id, event_kind = _inject(vd.chain, kind)
+        end = lu.wait_event(link, r"^run (finished|stopped|failed)", 30, seen)
+        f = lu.fields(end)
+        assert end.startswith("run failed name=PUSH"), end
+        assert f.get("id") == str(dxl_id) and f.get("channel") == "R%d" % (dxl_id - 1), end
+        st = link.command("status", timeout=20)
+        assert any(line.startswith("last_run=PUSH result=failed") for line in st.data), st.data
+        if kind == "removed":
+            r1 = [line for line in st.data if line.startswith("R1 id=2")]
+            assert r1 and "reply=bad" in r1[0], st.data
+        assert link.command("list", timeout=20).ok
+        link.close()
+        assert vd.error is None and vd.due.failure is None
+        # the fault was seen by the bus within the firmware's miss budget: the run's last goal write
+        # follows the removal within a few control cycles (100 Hz)
+        rec = vd.chain.record
+        t_inj = [e["t"] for e in rec.events if e["kind"] == event_kind and e["id"] == dxl_id][0]
+        goals = [i["t_wire"] for i in rec.instructions
+                 if i["instruction"] == "sync_write" and i["address"] == lu.GOAL_POSITION]
+        assert 0 < goals[-1] - t_inj < 0.1
+    finally:
+        vd.close()
