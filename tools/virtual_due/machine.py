@@ -105,6 +105,7 @@ class VirtualDue(object):
         self.wifi = wifi
         self._wifi_at = 0
         if wifi is not None:
+            wifi.clock = lambda: self.clock.c.cycles
             pioc = self.pio["C"]
             ss = 1 << 29
             pioc.inputs &= ~(1 << 23)

@@ -61,6 +61,10 @@ def report(due, wall):
     if due.isr_max_since.get(tc5) is not None and due.isr_max_since.get(tc5) != due.isr_max.get(tc5):
         lines.append("virtual-due: TC5 (control) after the bring-up: longest %.1f us (%d cycles)" % (
             due.isr_max_since[tc5] * 1e6 / 84e6, due.isr_max_since[tc5]))
+    fb = due.usart.first_byte_delay
+    if fb:
+        lines.append("virtual-due: first start bit on the bus after the control interrupt's entry: %.1f-%.1f us "
+                     "(%d transmissions from it)" % (min(fb) / 84.0, max(fb) / 84.0, len(fb)))
     if due.loop_calls:
         lines.append("virtual-due: loop(): %d calls, longest %.1f us awake (interrupts included), at %.3f s" % (
             due.loop_calls, due.loop_max * 1e6 / 84e6, due.loop_max_at / 84e6))

@@ -26,8 +26,11 @@ IP = bytes([10, 0, 0, 5])
 
 
 class WifiShield(object):
-    def __init__(self, tcp_port=0):
+    def __init__(self, tcp_port=0, clock=None):
         self.tcp_port = tcp_port
+        self.clock = clock or (lambda: 0)   # the virtual Due's clock (cycles), for the figures below
+        self.last_rx_at = None       # when the firmware took the last byte the peer had sent
+        self.replies = []            # (clock, first bytes) of every SEND_DATA
         self.bridge_port = None
         self.joined = False
         self.ssid = b""
@@ -138,11 +141,15 @@ class WifiShield(object):
                 b = self.rx[0]
                 if not peek:
                     del self.rx[0]
+                    if not self.rx:
+                        self.last_rx_at = self.clock()
                 self._reply(cmd, [bytes([b])])
             else:
                 self._reply(cmd, [b"\x00"])
         elif cmd == SEND_DATA:
-            ok = self._send(p[1] if len(p) > 1 else b"")
+            data = p[1] if len(p) > 1 else b""
+            self.replies = (self.replies + [(self.clock(), bytes(data[:64]), self.last_rx_at)])[-64:]
+            ok = self._send(data)
             self._reply(cmd, [b"\x01" if ok else b"\x00"])
         elif cmd == DATA_SENT:
             self._reply(cmd, [b"\x01"])
