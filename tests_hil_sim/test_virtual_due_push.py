@@ -95,7 +95,8 @@ def test_make_due_sim_pushes_over_the_virtual_wifi_with_authentication(tmp_path)
                         "--bauds", "1000000"], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-2000:]
     m = re.search(r"summary: push smooth at 1000000 baud on the Due image: .* waypoints passed (\d+)/(\d+) \(device\), "
-                  r"stops between waypoints 0, .*longest control interrupt ([\d.]+) µs, longest loop\(\) ([\d.]+) µs, "
+                  r"stops between waypoints 0, .*longest control interrupt ([\d.]+) µs \([\d.]+ µs after the bring-up\), "
+                  r"longest loop\(\) ([\d.]+) µs, "
                   r"stack high-water (\d+) B, heap (\d+) B, watchdog margin ([\d.]+) s", p.stdout)
     assert m, p.stdout[-3000:]
     assert m.group(1) == m.group(2)
