@@ -71,6 +71,9 @@ class DueDatagram : public hostlink::DatagramPort {
   uint16_t from_port_;
 };
 
+// A new loop() call: the bytes the slots may fetch from the shield in it (DUE_TCP_READ_PER_LOOP).
+void due_net_new_pass();
+
 // The link's sessions and its stop gate (the last slot).
 #define DUE_TCP_SLOTS (LINK_MAX_TCP_SESSIONS + 1)
 
