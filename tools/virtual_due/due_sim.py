@@ -80,6 +80,16 @@ def one_run(a, baud, traj_path, elf, traj):
                                "127.0.0.1:%d" % port, "--key-file", os.path.join(work, "key"), "--name",
                                a.preset.upper(), "--run", "--mode", "smooth", "--log-out",
                                os.path.join(work, "device_log.csv"), "--quiet"], 240, pushed)
+        udp = None
+        if rc == 0:
+            # the stop no client can block: UDP on the link port, through the shield's UDP socket
+            from perseus.link import LinkError, udp_stop
+            try:
+                udp = udp_stop("127.0.0.1", port, timeout=5.0)
+                log("%d baud: UDP stop over the virtual WiFi: %s" % (baud, udp))
+            except LinkError as e:
+                log("FAILED at %d baud: UDP stop over the virtual WiFi: %s" % (baud, e))
+                rc = 4
     finally:
         if vd.poll() is None:
             vd.send_signal(signal.SIGTERM)

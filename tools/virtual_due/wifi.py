@@ -12,14 +12,19 @@ host's 0xFF bytes. The shield here is always ready (pin 7 low) and answers at on
 The network: a join (SET_PASSPHRASE / SET_NET) succeeds and GET_CONN_STATUS says connected at
 once; the address is 10.0.0.5. START_SERVER opens a listening socket on 127.0.0.1 (`tcp_port`,
 0: any free port; `bridge_port` tells which); one connected peer at a time is the server
-socket's client, as the original shield gives."""
+socket's client, as the original shield gives. START_SERVER in UDP mode binds a datagram
+socket on 127.0.0.1 at the same port number (`udp_port`): each datagram waits whole for the
+firmware (AVAIL_DATA / GET_DATA on that socket), GET_REMOTE_DATA names its sender, and
+START_CLIENT + INSERT_DATABUF + SEND_DATA_UDP send one datagram back."""
 import socket
 
 START_CMD, END_CMD, REPLY_FLAG = 0xE0, 0xEE, 0x80
 SET_NET, SET_PASSPHRASE, GET_CONN_STATUS, GET_IPADDR = 0x10, 0x11, 0x20, 0x21
 START_SERVER, GET_STATE, DATA_SENT, AVAIL_DATA, GET_DATA = 0x28, 0x29, 0x2A, 0x2B, 0x2C
 STOP_CLIENT, GET_CLIENT_STATE, GET_FW_VERSION = 0x2E, 0x2F, 0x37
-SEND_DATA, GET_DATABUF = 0x44, 0x45
+START_CLIENT, SEND_DATA_UDP, GET_REMOTE_DATA = 0x2D, 0x39, 0x3A
+SEND_DATA, GET_DATABUF, INSERT_DATABUF = 0x44, 0x45, 0x46
+TCP_MODE, UDP_MODE = 0, 1
 WL_IDLE, WL_CONNECTED = 0, 3
 CLOSED, LISTEN, ESTABLISHED, CLOSE_WAIT = 0, 1, 4, 7
 IP = bytes([10, 0, 0, 5])
@@ -44,6 +49,14 @@ class WifiShield(object):
         self.commands = {}
         self.gone = False            # the shield stops answering (fault)
         self.sent = 0
+        self.udp = None              # the datagram socket (START_SERVER in UDP mode)
+        self.udp_sock = None         # the shield socket number the firmware gave it
+        self.udp_port = None
+        self.udp_in = []             # datagrams waiting: [(bytes, (host, port))]
+        self.udp_out = bytearray()   # INSERT_DATABUF
+        self.udp_to = None           # START_CLIENT's destination
+        self.udp_sent = []           # datagrams the firmware sent (for tests)
+        self.udp_from = None         # the sender of the datagram being read
 
     # --- SPI ------------------------------------------------------------------------
     def exchange(self, b):
@@ -123,15 +136,43 @@ class WifiShield(object):
             self._reply(cmd, [bytes([WL_CONNECTED if self.joined else WL_IDLE])])
         elif cmd == GET_IPADDR:
             self._reply(cmd, [IP, bytes([255, 255, 255, 0]), bytes([10, 0, 0, 1])])
+        elif cmd == START_SERVER and len(p) > 2 and p[2] and p[2][0] == UDP_MODE:
+            self.udp_sock = p[1][0]
+            self._bind_udp()
+            self._reply(cmd, [b"\x01"])
         elif cmd == START_SERVER:
             port = p[0][0] << 8 | p[0][1]
             self.server_sock = p[1][0]
             self._listen(port)
             self._reply(cmd, [b"\x01"])
+        elif cmd == START_CLIENT and len(p) > 3 and p[3] and p[3][0] == UDP_MODE:
+            ip = ".".join(str(b) for b in p[0][:4])
+            self.udp_to = (ip, p[1][0] << 8 | p[1][1])
+            self.udp_out = bytearray()
+            self._reply(cmd, [b"\x01"])
+        elif cmd == INSERT_DATABUF:
+            if p and p[0] and p[0][0] == self.udp_sock:
+                self.udp_out += p[1] if len(p) > 1 else b""
+            self._reply(cmd, [b"\x01"])
+        elif cmd == SEND_DATA_UDP:
+            ok = self._send_udp()
+            self._reply(cmd, [b"\x01" if ok else b"\x00"])
+        elif cmd == GET_REMOTE_DATA:
+            sender = self.udp_from or (self.udp_in[0][1] if self.udp_in else None)
+            if sender and p and p[0] and p[0][0] == self.udp_sock:
+                host, port = sender
+                self._reply(cmd, [bytes(int(x) for x in host.split(".")), bytes([port >> 8, port & 0xFF])])
+            else:
+                self._reply(cmd, [b"\x00\x00\x00\x00", b"\x00\x00"])
         elif cmd == GET_STATE:
             self._reply(cmd, [bytes([LISTEN if self.listener else CLOSED])])
         elif cmd == GET_CLIENT_STATE:
             self._reply(cmd, [bytes([self._client_state(p[0][0])])])
+        elif cmd == AVAIL_DATA and self.udp_sock is not None and p[0][0] == self.udp_sock:
+            n = len(self.udp_in[0][0]) if self.udp_in else 0
+            self._reply(cmd, [bytes([n & 0xFF, n >> 8])])
+        elif cmd == GET_DATA and self.udp_sock is not None and p[0][0] == self.udp_sock:
+            self._reply(cmd, [self._udp_byte()])
         elif cmd == AVAIL_DATA:
             n = len(self.rx) if p[0][0] == self.server_sock else 0
             self._reply(cmd, [bytes([n & 0xFF, n >> 8])])      # the library reads it into a uint16_t
@@ -174,6 +215,40 @@ class WifiShield(object):
         self.bridge_port = s.getsockname()[1]
         self.firmware_port = port
 
+    # --- UDP ------------------------------------------------------------------------
+    def _bind_udp(self):
+        if self.udp is not None:
+            return
+        u = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        u.bind(("127.0.0.1", self.bridge_port or 0))
+        u.setblocking(False)
+        self.udp = u
+        self.udp_port = u.getsockname()[1]
+
+    def _udp_byte(self):
+        """The next byte of the datagram at the head (the next one follows when it is used up)."""
+        if not self.udp_in:
+            return b"\x00"
+        data, sender = self.udp_in[0]
+        self.udp_from = sender           # GET_REMOTE_DATA names the datagram being read
+        if len(data) > 1:
+            self.udp_in[0] = (data[1:], sender)
+        else:
+            self.udp_in.pop(0)
+        return data[:1]
+
+    def _send_udp(self):
+        if self.udp is None or self.udp_to is None:
+            return False
+        data = bytes(self.udp_out)
+        self.udp_out = bytearray()
+        try:
+            self.udp.sendto(data, self.udp_to)
+        except OSError:
+            return False
+        self.udp_sent = (self.udp_sent + [data])[-64:]
+        return True
+
     def _client_state(self, sock):
         if sock != self.server_sock or self.peer is None:
             return CLOSED
@@ -203,8 +278,16 @@ class WifiShield(object):
         self.rx = bytearray()
 
     def service(self):
-        """Between slices: accept a peer, take what it sent (bounded), notice it leaving."""
-        if self.listener is None or self.gone:
+        """Between slices: accept a peer, take what it sent (bounded), notice it leaving;
+        take waiting datagrams (bounded)."""
+        if self.gone:
+            return
+        while self.udp is not None and len(self.udp_in) < 16:
+            try:
+                self.udp_in.append(self.udp.recvfrom(2048))
+            except (BlockingIOError, InterruptedError, OSError):
+                break
+        if self.listener is None:
             return
         if self.peer is None:
             try:
@@ -227,6 +310,9 @@ class WifiShield(object):
 
     def close(self):
         self._close_peer()
+        if self.udp is not None:
+            self.udp.close()
+            self.udp = None
         if self.listener is not None:
             self.listener.close()
             self.listener = None
