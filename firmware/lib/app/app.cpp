@@ -863,20 +863,30 @@ void App::on_job_result(const ChainJobResult& r) {
 
 // --- commands ---------------------------------------------------------------
 
+// The app's commands of the table (link_command_table.h, owner APP); the
+// hub has checked the words and who may run them.
 void App::on_command(Session& s, const Command& c) {
-  switch (c.verb) {
-    case Verb::STATUS: cmd_status(s); break;
-    case Verb::LIST: cmd_list(s); break;
-    case Verb::SHOW: cmd_show(s, c); break;
-    case Verb::RUN: cmd_run(s, c); break;
-    case Verb::DELETE: cmd_delete(s, c); break;
-    case Verb::LOG: cmd_log(s, c); break;
-    case Verb::TORQUE: cmd_job(s, c.on ? JOB_TORQUE_ON : JOB_TORQUE_OFF, 0); break;
-    case Verb::SCAN: cmd_job(s, JOB_SCAN, 0); break;
-    case Verb::BAUD: cmd_baud(s, c); break;
-    case Verb::REBOOT: cmd_job(s, JOB_REBOOT, 0); break;
-    default: s.error("command", "not handled by the firmware"); break;
+  typedef void (App::*Handler)(Session&, const Command&);
+#define APP_HANDLER_APP(handler) &App::handler
+#define APP_HANDLER_HUB(handler) nullptr
+#define APP_HANDLER(verb, word, args, access, run, owner, handler, help, help2) APP_HANDLER_##owner(handler),
+  static const Handler handlers[] = {LINK_COMMANDS(APP_HANDLER)};
+#undef APP_HANDLER
+#undef APP_HANDLER_HUB
+#undef APP_HANDLER_APP
+  const hostlink::CommandSpec* spec = hostlink::command_spec(c.verb);
+  Handler h = spec != nullptr ? handlers[static_cast<size_t>(c.verb) - 1] : nullptr;
+  if (h == nullptr) {
+    s.error("command", "not handled by the firmware");
+    return;
   }
+  if (run_active_ && !spec->during_run) {
+    hostlink::Text<80> t;
+    t.add("a run is in progress (").add(run_name_).add("); stop it first");
+    s.error("busy", t.c_str());
+    return;
+  }
+  (this->*h)(s, c);
 }
 
 void App::on_stop(Session& s, TextBuf& note) {
@@ -923,7 +933,8 @@ void App::on_session_end(Session& s) {
   }
 }
 
-void App::cmd_status(Session& s) {
+void App::cmd_status(Session& s, const Command& c) {
+  (void)c;
   // one snapshot for the whole reply, however long it takes to send, and
   // one per session: another session's status never changes this one's
   StatusSnapshot& snap = g_pagers[s.id()].start_status(this);
@@ -941,7 +952,8 @@ void App::cmd_status(Session& s) {
   s.pager(g_pagers[s.id()]);
 }
 
-void App::cmd_list(Session& s) {
+void App::cmd_list(Session& s, const Command& c) {
+  (void)c;
   g_pagers[s.id()].start_lines(this, REPLY_LIST);
   s.pager(g_pagers[s.id()]);
 }
@@ -1070,12 +1082,6 @@ void App::cmd_show(Session& s, const Command& c) {
 }
 
 void App::cmd_run(Session& s, const Command& c) {
-  if (run_active_) {
-    hostlink::Text<80> t;
-    t.add("a run is in progress (").add(run_name_).add("); stop it first");
-    s.error("busy", t.c_str());
-    return;
-  }
   if (run_check_) {
     hostlink::Text<80> t;
     t.add(run_check_name_).add(" is being checked for a run; wait for its reply");
@@ -1218,11 +1224,20 @@ void App::cmd_log(Session& s, const Command& c) {
   s.pager(p);
 }
 
+void App::cmd_torque(Session& s, const Command& c) { cmd_job(s, c.on ? JOB_TORQUE_ON : JOB_TORQUE_OFF, 0); }
+
+void App::cmd_scan(Session& s, const Command& c) {
+  (void)c;
+  cmd_job(s, JOB_SCAN, 0);
+}
+
+void App::cmd_reboot(Session& s, const Command& c) {
+  (void)c;
+  cmd_job(s, JOB_REBOOT, 0);
+}
+
+// A chain job for the control side; its reply comes when it ends (on_job_result).
 void App::cmd_job(Session& s, uint8_t job, uint32_t arg) {
-  if (run_active_) {
-    s.error("busy", "the arm is running a trajectory; stop it first");
-    return;
-  }
   if (job_kind_ != JOB_NONE) {
     s.error("busy", "the chain is busy with another job");
     return;

@@ -103,10 +103,11 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void on_motion_event(const MotionEvent& e);
   void on_job_result(const ChainJobResult& r);
   bool post(const ControlRequest& r);
-  void cmd_status(hostlink::Session& s);
+  // the commands of link_command_table.h whose owner is APP
+  void cmd_status(hostlink::Session& s, const hostlink::Command& c);
   int status_line(const StatusSnapshot& snap, uint16_t i, hostlink::TextBuf& t);
   void say_banner();
-  void cmd_list(hostlink::Session& s);
+  void cmd_list(hostlink::Session& s, const hostlink::Command& c);
   void cmd_show(hostlink::Session& s, const hostlink::Command& c);
   void cmd_run(hostlink::Session& s, const hostlink::Command& c);
   bool run_preconditions(hostlink::Session& s);
@@ -115,6 +116,9 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void start_run(hostlink::Session& s, uint8_t mode, const char* name);
   void cmd_delete(hostlink::Session& s, const hostlink::Command& c);
   void cmd_log(hostlink::Session& s, const hostlink::Command& c);
+  void cmd_torque(hostlink::Session& s, const hostlink::Command& c);
+  void cmd_scan(hostlink::Session& s, const hostlink::Command& c);
+  void cmd_reboot(hostlink::Session& s, const hostlink::Command& c);
   void cmd_job(hostlink::Session& s, uint8_t job, uint32_t arg);
   void cmd_baud(hostlink::Session& s, const hostlink::Command& c);
   void run_ended();

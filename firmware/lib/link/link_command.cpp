@@ -16,30 +16,20 @@ struct Word {
   size_t n;
 };
 
-struct VerbInfo {
-  const char* word;
-  Verb verb;
-  const char* usage;  // "run takes NAME [smooth|step]"
+// "run takes " + this: the usage line of an argument pattern, by ArgPattern.
+const char* const ARG_USAGE[] = {
+    "takes no arguments",                                                             // NO_ARGS
+    "takes no arguments",                                                             // ANY_WORDS (never shown)
+    "takes NAME",                                                                     // NAME
+    "takes [NAME]",                                                                   // OPTIONAL_NAME
+    "takes NAME [smooth|step]",                                                       // NAME_MODE
+    "takes on|off",                                                                   // ON_OFF
+    "takes N (9600 57600 115200 1000000 2000000 3000000 4000000 4500000)",          // BAUD_RATE
+    "takes NAME SIZE CRC32 [replace]",                                                // UPLOAD
+    "takes [RESPONSE]",                                                               // OPTIONAL_RESPONSE
 };
-
-const VerbInfo VERBS[] = {
-    {"help", Verb::HELP, "help takes no arguments"},
-    {"status", Verb::STATUS, "status takes no arguments"},
-    {"list", Verb::LIST, "list takes no arguments"},
-    {"show", Verb::SHOW, "show takes NAME"},
-    {"run", Verb::RUN, "run takes NAME [smooth|step]"},
-    {"stop", Verb::STOP, "stop takes no arguments"},
-    {"delete", Verb::DELETE, "delete takes NAME"},
-    {"log", Verb::LOG, "log takes [NAME]"},
-    {"torque", Verb::TORQUE, "torque takes on|off"},
-    {"scan", Verb::SCAN, "scan takes no arguments"},
-    {"baud", Verb::BAUD, "baud takes N (9600 57600 115200 1000000 2000000 3000000 4000000 4500000)"},
-    {"put", Verb::PUT, "put takes NAME SIZE CRC32 [replace]"},
-    {"auth", Verb::AUTH, "auth takes [RESPONSE]"},
-    {"watch", Verb::WATCH, "watch takes on|off"},
-    {"release", Verb::RELEASE, "release takes no arguments"},
-    {"reboot", Verb::REBOOT, "reboot takes no arguments"},
-};
+static_assert(sizeof ARG_USAGE / sizeof ARG_USAGE[0] == (size_t)ArgPattern::OPTIONAL_RESPONSE + 1,
+              "a usage line for every argument pattern");
 
 const uint32_t DXL_BAUDS[] = {9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000, 4500000};
 
@@ -158,26 +148,29 @@ bool dxl_baud_supported(uint32_t baud) {
   return false;
 }
 
+#define LINK_COMMAND_SPEC(verb, word, args, access, run, owner, handler, help, help2) \
+  {word, Verb::verb, ArgPattern::args, Access::access, run, Owner::owner, help, help2},
+#define RUN_OK true
+#define RUN_BUSY false
+const CommandSpec COMMAND_SPECS[] = {LINK_COMMANDS(LINK_COMMAND_SPEC)};
+#undef RUN_OK
+#undef RUN_BUSY
+#undef LINK_COMMAND_SPEC
+const size_t COMMAND_COUNT = sizeof COMMAND_SPECS / sizeof COMMAND_SPECS[0];
+
+const CommandSpec* command_spec(Verb v) {
+  size_t i = (size_t)v;
+  return i >= 1 && i <= COMMAND_COUNT ? &COMMAND_SPECS[i - 1] : nullptr;
+}
+
 bool verb_changes_state(Verb v) {
-  switch (v) {
-    case Verb::PUT:
-    case Verb::RUN:
-    case Verb::DELETE:
-    case Verb::TORQUE:
-    case Verb::BAUD:
-    case Verb::SCAN:
-    case Verb::REBOOT:
-      return true;
-    default:
-      return false;
-  }
+  const CommandSpec* c = command_spec(v);
+  return c != nullptr && c->access == Access::CONTROLLER;
 }
 
 const char* verb_word(Verb v) {
-  for (size_t i = 0; i < sizeof VERBS / sizeof VERBS[0]; ++i) {
-    if (VERBS[i].verb == v) return VERBS[i].word;
-  }
-  return "";
+  const CommandSpec* c = command_spec(v);
+  return c != nullptr ? c->word : "";
 }
 
 bool parse_command(const char* line, Command& out, char* err, size_t cap) {
@@ -188,10 +181,10 @@ bool parse_command(const char* line, Command& out, char* err, size_t cap) {
   size_t n = split(line, w, MAX_WORDS);
   if (n == 0) return true;  // blank line
 
-  const VerbInfo* info = nullptr;
-  for (size_t i = 0; i < sizeof VERBS / sizeof VERBS[0]; ++i) {
-    if (word_is(w[0], VERBS[i].word)) {
-      info = &VERBS[i];
+  const CommandSpec* info = nullptr;
+  for (size_t i = 0; i < COMMAND_COUNT; ++i) {
+    if (word_is(w[0], COMMAND_SPECS[i].word)) {
+      info = &COMMAND_SPECS[i];
       break;
     }
   }
@@ -204,29 +197,23 @@ bool parse_command(const char* line, Command& out, char* err, size_t cap) {
   }
   size_t args = n - 1;
   TextBuf t(err, cap);
-  switch (info->verb) {
-    case Verb::STOP:
+  switch (info->args) {
+    case ArgPattern::ANY_WORDS:
       // Never refuse a stop over its wording: the arm stops, the extras are noted.
       out.extra_words = args > 0;
       break;
-    case Verb::HELP:
-    case Verb::STATUS:
-    case Verb::LIST:
-    case Verb::SCAN:
-    case Verb::RELEASE:
-    case Verb::REBOOT:
+    case ArgPattern::NO_ARGS:
       if (args != 0) goto usage;
       break;
-    case Verb::SHOW:
-    case Verb::DELETE:
+    case ArgPattern::NAME:
       if (args != 1) goto usage;
       if (!take_name(w[1], out, err, cap)) return false;
       break;
-    case Verb::LOG:
+    case ArgPattern::OPTIONAL_NAME:
       if (args > 1) goto usage;
       if (args == 1 && !take_name(w[1], out, err, cap)) return false;
       break;
-    case Verb::RUN:
+    case ArgPattern::NAME_MODE:
       if (args < 1 || args > 2) goto usage;
       if (!take_name(w[1], out, err, cap)) return false;
       out.mode = RunMode::SMOOTH;
@@ -241,12 +228,11 @@ bool parse_command(const char* line, Command& out, char* err, size_t cap) {
         }
       }
       break;
-    case Verb::TORQUE:
-    case Verb::WATCH:
+    case ArgPattern::ON_OFF:
       if (args != 1) goto usage;
       if (!take_on_off(w[1], info->word, out.on, err, cap)) return false;
       break;
-    case Verb::BAUD: {
+    case ArgPattern::BAUD_RATE: {
       if (args != 1) goto usage;
       char q[QUOTE_MAX + 4];
       word_copy(w[1], q, sizeof q);
@@ -263,7 +249,7 @@ bool parse_command(const char* line, Command& out, char* err, size_t cap) {
       }
       break;
     }
-    case Verb::PUT: {
+    case ArgPattern::UPLOAD: {
       if (args != 3 && args != 4) goto usage;
       if (args == 4) {
         if (!word_is(w[4], "replace")) {
@@ -299,7 +285,7 @@ bool parse_command(const char* line, Command& out, char* err, size_t cap) {
       out.crc = ((uint32_t)c[0] << 24) | ((uint32_t)c[1] << 16) | ((uint32_t)c[2] << 8) | c[3];
       break;
     }
-    case Verb::AUTH:
+    case ArgPattern::OPTIONAL_RESPONSE:
       if (args > 1) goto usage;
       if (args == 1) {
         if (!hex_decode(w[1].p, w[1].n, out.response, LINK_KEY_BYTES)) {
@@ -314,14 +300,12 @@ bool parse_command(const char* line, Command& out, char* err, size_t cap) {
         out.has_response = true;
       }
       break;
-    case Verb::NONE:
-      break;
   }
   out.verb = info->verb;
   return true;
 
 usage:
-  begin_err(t, "args").add(info->usage);
+  begin_err(t, "args").add(info->word).add(" ").add(ARG_USAGE[(size_t)info->args]);
   return false;
 }
 

@@ -7,29 +7,59 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "link_command_table.h"
 #include "link_config.h"
 
 namespace hostlink {
 
+// One value per command of link_command_table.h, in its order.
 enum class Verb : uint8_t {
   NONE,
-  HELP,
-  STATUS,
-  LIST,
-  SHOW,     // show NAME
-  RUN,      // run NAME [smooth|step]
-  STOP,
-  DELETE,   // delete NAME
-  LOG,      // log [NAME]
-  TORQUE,   // torque on|off
-  SCAN,
-  BAUD,     // baud N
-  PUT,      // put NAME SIZE CRC32
-  AUTH,     // auth [RESPONSE]
-  WATCH,    // watch on|off
-  RELEASE,  // give up control without disconnecting
-  REBOOT,   // reboot the actuators: clears latched hardware errors
+#define LINK_VERB_ENUM(verb, word, args, access, run, owner, handler, help, help2) verb,
+  LINK_COMMANDS(LINK_VERB_ENUM)
+#undef LINK_VERB_ENUM
 };
+
+// How the parser checks the words after a command.
+enum class ArgPattern : uint8_t {
+  NO_ARGS,            // nothing
+  ANY_WORDS,          // anything, ignored and noted (stop is never refused over its wording)
+  NAME,               // NAME
+  OPTIONAL_NAME,      // [NAME]
+  NAME_MODE,          // NAME [smooth|step]
+  ON_OFF,             // on|off
+  BAUD_RATE,          // N, one of the XH430's rates
+  UPLOAD,             // NAME SIZE CRC32 [replace]
+  OPTIONAL_RESPONSE,  // [RESPONSE]
+};
+
+// Who may run a command over TCP (the USB console is trusted).
+enum class Access : uint8_t {
+  ANYONE,
+  AUTHENTICATED,  // the session has authenticated
+  CONTROLLER,     // authenticated and holding control (taken when nobody holds it)
+};
+
+// Which side runs a command: the link hub itself, or the app's CommandHandler.
+enum class Owner : uint8_t { HUB, APP };
+
+// One line of link_command_table.h.
+struct CommandSpec {
+  const char* word;   // as typed, lower case ("run")
+  Verb verb;
+  ArgPattern args;
+  Access access;
+  bool during_run;    // allowed while a trajectory runs
+  Owner owner;
+  const char* help;   // `help`'s line for it
+  const char* help2;  // a second line, or nullptr
+};
+
+// The table, in its order (verb v is entry (size_t)v - 1).
+extern const CommandSpec COMMAND_SPECS[];
+extern const size_t COMMAND_COUNT;
+// The spec of a verb; nullptr for Verb::NONE.
+const CommandSpec* command_spec(Verb v);
 
 enum class RunMode : uint8_t { SMOOTH, STEP };
 
@@ -52,7 +82,8 @@ struct Command {
 // A blank line gives true with verb NONE.
 bool parse_command(const char* line, Command& out, char* err, size_t err_cap);
 
-// Commands that change or move something: over TCP they need authentication and control.
+// Commands that change or move something (access CONTROLLER): over TCP they
+// need authentication and control.
 bool verb_changes_state(Verb v);
 
 // The command word of a verb, as typed ("run").

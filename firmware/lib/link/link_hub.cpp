@@ -14,30 +14,21 @@ namespace {
 // Wrap-safe "a is at or after b" on a 32-bit millisecond clock.
 bool reached(uint32_t now, uint32_t t) { return (int32_t)(now - t) >= 0; }
 
-const char* const HELP_LINES[] = {
-    "help                     this list",
-    "status                   arm, run and link state",
-    "list                     stored trajectories",
-    "show NAME                a trajectory's header and checks",
-    "run NAME [smooth|step]   run a stored trajectory (default smooth)",
-    "stop                     stop the arm now (always accepted, no auth)",
-    "delete NAME              delete a stored trajectory",
-    "log                      list run logs",
-    "log NAME                 download a run log",
-    "torque on|off            actuator torque",
-    "scan                     look for the actuators on the chain",
-    "baud N                   move the whole chain to baud N",
-    "reboot                   reboot the actuators (clears hardware errors; torque off)",
-    "put NAME SIZE CRC32 [replace]  upload SIZE bytes after 'ok ready' (CRC32: zlib, 8 hex);",
-    "                         replace: NAME may hold a different trajectory now",
-    "auth                     get a challenge; auth RESPONSE answers it",
-    "                         RESPONSE = hex HMAC-SHA256(key, challenge bytes)",
-    "watch on|off             live telemetry as '~ csv' lines",
-    "release                  give up control without disconnecting",
-    "NAME: 1-8 of A-Z a-z 0-9 _ -. Over TCP, put run delete torque baud scan reboot",
-    "need auth, and one client at a time has control.",
-};
-const size_t HELP_COUNT = sizeof HELP_LINES / sizeof HELP_LINES[0];
+// `help`: the table's lines in its order, then its footer.
+const char* help_line(size_t i) {
+  for (size_t k = 0; k < COMMAND_COUNT; ++k) {
+    const CommandSpec& c = COMMAND_SPECS[k];
+    if (i == 0) return c.help;
+    --i;
+    if (c.help2 != nullptr) {
+      if (i == 0) return c.help2;
+      --i;
+    }
+  }
+  if (i == 0) return LINK_HELP_FOOTER_1;
+  if (i == 1) return LINK_HELP_FOOTER_2;
+  return nullptr;
+}
 
 }  // namespace
 
@@ -50,11 +41,12 @@ const int LinkHub::WAIT_SLOT;
 
 Pager::Step LinkHub::HelpPager::line(Session& s, TextBuf& t) {
   (void)s;
-  if (line_ >= HELP_COUNT) {
+  const char* text = help_line(line_);
+  if (text == nullptr) {
     t.add("help");
     return DONE;
   }
-  t.add(HELP_LINES[line_]);
+  t.add(text);
   return DATA;
 }
 
@@ -536,44 +528,56 @@ void LinkHub::dispatch(Session& s, LineAssembler::Result r) {
   run_command(s, c);
 }
 
+// Every command goes through here: the table says who may run it and who runs it.
 void LinkHub::run_command(Session& s, const Command& c) {
+  typedef void (LinkHub::*Handler)(Session&, const Command&);
+#define LINK_HUB_HANDLER_HUB(handler) &LinkHub::handler
+#define LINK_HUB_HANDLER_APP(handler) nullptr
+#define LINK_HUB_HANDLER(verb, word, args, access, run, owner, handler, help, help2) \
+  LINK_HUB_HANDLER_##owner(handler),
+  static const Handler handlers[] = {LINK_COMMANDS(LINK_HUB_HANDLER)};
+#undef LINK_HUB_HANDLER
+#undef LINK_HUB_HANDLER_APP
+#undef LINK_HUB_HANDLER_HUB
+  const CommandSpec* spec = command_spec(c.verb);
+  if (spec == nullptr || !may_run(s, *spec)) return;
+  Handler h = handlers[(size_t)c.verb - 1];
+  if (h != nullptr) {
+    (this->*h)(s, c);
+  } else {
+    handler_.on_command(s, c);
+  }
+}
+
+void LinkHub::cmd_help(Session& s, const Command& c) {
+  (void)c;
+  help_[s.id_].start();
+  s.pager(help_[s.id_]);
+  s.page();
+}
+
+void LinkHub::cmd_stop(Session& s, const Command& c) {
+  s.reply_open_ = false;
+  do_stop(s, c);
+}
+
+void LinkHub::cmd_watch(Session& s, const Command& c) {
   Text<LINK_MAX_OUT_LINE> t;
-  switch (c.verb) {
-    case Verb::HELP:
-      help_[s.id_].start();
-      s.pager(help_[s.id_]);
-      s.page();
-      return;
-    case Verb::AUTH:
-      do_auth(s, c);
-      return;
-    case Verb::STOP:
-      s.reply_open_ = false;
-      do_stop(s, c);
-      return;
-    case Verb::WATCH:
-      s.watching_ = c.on;
-      t.add("watch ").add(c.on ? "on" : "off");
-      if (!c.on) t.add(" (").add_u32(s.telemetry_dropped_).add(" telemetry lines dropped)");
-      s.ok(t.c_str());
-      return;
-    case Verb::RELEASE:
-      if (s.trusted_) {
-        s.ok("the console never holds control");
-      } else if (controller_ == s.id_) {
-        release_control(s, "release");
-        s.ok("released control");
-      } else {
-        s.ok("you did not hold control");
-      }
-      return;
-    case Verb::PUT:
-      if (may_change(s, c.verb)) do_put(s, c);
-      return;
-    default:
-      if (verb_changes_state(c.verb) && !may_change(s, c.verb)) return;
-      handler_.on_command(s, c);
-      return;
+  s.watching_ = c.on;
+  t.add("watch ").add(c.on ? "on" : "off");
+  if (!c.on) t.add(" (").add_u32(s.telemetry_dropped_).add(" telemetry lines dropped)");
+  s.ok(t.c_str());
+}
+
+void LinkHub::cmd_release(Session& s, const Command& c) {
+  (void)c;
+  if (s.trusted_) {
+    s.ok("the console never holds control");
+  } else if (controller_ == s.id_) {
+    release_control(s, "release");
+    s.ok("released control");
+  } else {
+    s.ok("you did not hold control");
   }
 }
 
@@ -596,20 +600,22 @@ void LinkHub::flush_stop_reply(Session& s) {
   if (s.out_.put_line("ok ", t.c_str(), 0)) s.stop_reply_due_ = false;
 }
 
-bool LinkHub::may_change(Session& s, Verb v) {
-  if (s.trusted_) return true;
+// The table's access rule, over TCP; an error reply names what is missing.
+bool LinkHub::may_run(Session& s, const CommandSpec& c) {
+  if (s.trusted_ || c.access == Access::ANYONE) return true;
   Text<LINK_MAX_OUT_LINE> t;
   if (!key_valid_) {
-    t.add("no valid link key is configured on the device, so '").add(verb_word(v));
+    t.add("no valid link key is configured on the device, so '").add(c.word);
     t.add("' is refused over TCP (use the USB console)");
     s.error("auth", t.c_str());
     return false;
   }
   if (!s.authenticated_) {
-    t.add("'").add(verb_word(v)).add("' needs authentication: send auth, then auth RESPONSE");
+    t.add("'").add(c.word).add("' needs authentication: send auth, then auth RESPONSE");
     s.error("auth", t.c_str());
     return false;
   }
+  if (c.access == Access::AUTHENTICATED) return true;
   if (controller_ != NO_SESSION && controller_ != s.id_) {
     t.add(sessions_[controller_].label_).add(" has control until it disconnects or sends release");
     t.add(" ('stop' always works)");
@@ -636,7 +642,7 @@ void LinkHub::release_control(Session& s, const char* why) {
   if (strcmp(why, "release") != 0) handler_.on_control_lost(s, why);
 }
 
-void LinkHub::do_auth(Session& s, const Command& c) {
+void LinkHub::cmd_auth(Session& s, const Command& c) {
   Text<LINK_MAX_OUT_LINE> t;
   if (s.trusted_) {
     s.ok("trusted: the USB console needs no authentication");
@@ -703,7 +709,7 @@ void LinkHub::do_auth(Session& s, const Command& c) {
   s.error("auth", t.c_str());
 }
 
-void LinkHub::do_put(Session& s, const Command& c) {
+void LinkHub::cmd_put(Session& s, const Command& c) {
   Text<LINK_MAX_OUT_LINE> t;
   if (upload_owner_ != NO_SESSION) {
     t.add("an upload from ").add(sessions_[upload_owner_].label_).add(" is in progress");

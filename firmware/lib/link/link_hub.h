@@ -129,12 +129,17 @@ class LinkHub : public SlotChooser {
   bool fill_input(Session& s);
   void handle_result(Session& s, LineAssembler::Result r);
   void dispatch(Session& s, LineAssembler::Result r);
+  // the commands (link_command_table.h): who may run each, and the hub's own
   void run_command(Session& s, const Command& c);
+  bool may_run(Session& s, const CommandSpec& c);
+  void cmd_help(Session& s, const Command& c);
+  void cmd_stop(Session& s, const Command& c);
+  void cmd_auth(Session& s, const Command& c);
+  void cmd_put(Session& s, const Command& c);
+  void cmd_watch(Session& s, const Command& c);
+  void cmd_release(Session& s, const Command& c);
   void do_stop(Session& s, const Command& c);
   void flush_stop_reply(Session& s);
-  void do_auth(Session& s, const Command& c);
-  void do_put(Session& s, const Command& c);
-  bool may_change(Session& s, Verb v);
   void take_control(Session& s);
   void release_control(Session& s, const char* why);
   void upload_step(Session& s);
