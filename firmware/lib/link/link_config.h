@@ -44,7 +44,7 @@
 #endif
 
 // Largest upload accepted by put: the store's largest file
-// (PERSEUS_STORE_MAX_BYTES, checked equal in app.cpp); a 1024-waypoint PTRJ
+// (PERSEUS_STORE_MAX_BYTES, checked equal in app_store.cpp); a 1024-waypoint PTRJ
 // file is about 30 KB, 1024 full 96-byte lines fit.
 #ifndef LINK_MAX_UPLOAD_BYTES
 #define LINK_MAX_UPLOAD_BYTES 131072UL

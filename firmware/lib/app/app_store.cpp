@@ -1,0 +1,86 @@
+// The trajectory store from the link: `delete`, and uploads (the hub's
+// UploadSink), kept behind the device's own checks.
+// Context: loop(); the card may block. Never the control cycle's.
+#include "app.h"
+
+#include <string.h>
+
+#include "app_internal.h"
+#include "link_text.h"
+
+using hostlink::Command;
+using hostlink::Session;
+using hostlink::TextBuf;
+
+using namespace app_detail;
+
+void App::cmd_delete(Session& s, const Command& c) {
+  if (run_active_ && same_name(c.name, run_name_)) {
+    s.error("busy", "that trajectory is running; stop it first");
+    return;
+  }
+  char err[160];
+  // the kind says whose fault: a bad or unknown name, an upload, or the card
+  const char* kind = !store_.ready() ? "store"
+                     : store_.uploading() && same_name(c.name, upload_name_) ? "busy"
+                     : store_.loading() && same_name(c.name, store_.loading_name()) ? "busy"
+                     : !store_.exists(c.name) ? "name"
+                                               : "store";
+  if (!store_.remove(c.name, err, sizeof err)) {
+    s.error(kind, err);
+    return;
+  }
+  hostlink::Text<48> t;
+  t.add("deleted ").add(c.name);
+  s.ok(t.c_str());
+}
+
+// --- uploads: the store behind the device's own checks ----------------------
+
+static_assert(LINK_MAX_UPLOAD_BYTES == PERSEUS_STORE_MAX_BYTES, "put takes exactly what the store keeps");
+
+// Issue 21 §4: a shortened name once silently replaced another maneuver.
+bool App::upload_may_store(const char* name, uint32_t size, uint32_t crc, bool replace, char* err, size_t cap) {
+  StoreEntry e;
+  if (replace || !store_.find(name, &e) || (e.size == size && e.crc32 == crc)) return true;
+  TextBuf t(err, cap);
+  t.add(e.name).add(" already holds a different trajectory (").add_u32(e.size).add(" bytes, crc ");
+  t.add_hex32(e.crc32).add(", version ").add_u32(e.seq).add("); put ").add(e.name).add(" SIZE CRC32 replace replaces it");
+  return false;
+}
+
+bool App::upload_begin(const char* name, uint32_t size, uint32_t crc, char* err, size_t cap) {
+  copy_name(upload_name_, sizeof upload_name_, name);
+  return store_.upload_begin(name, size, crc, err, cap);
+}
+
+bool App::upload_write(const uint8_t* d, size_t n, char* err, size_t cap) {
+  return store_.upload_write(d, n, err, cap);
+}
+
+hostlink::UploadSink::Commit App::upload_commit(char* msg, size_t cap) {
+  if (!store_.committing()) {
+    // The sink and the card's reader may be a run's for a few more slices.
+    if (run_check_) return COMMIT_AGAIN;
+    // Streamed: no second Trajectory. A legacy file needs one to be
+    // rearranged in: the run buffer, while no run holds it.
+    traj_sink_.setup_stream(run_active_ ? nullptr : &run_traj_, &limits_, settings_.legacy_interval_ms);
+  }
+  char note[160];
+  note[0] = '\0';
+  TrajStore::Step r = store_.upload_commit_step(traj_sink_, note, sizeof note);
+  if (r == TrajStore::STEP_MORE) return COMMIT_AGAIN;
+  if (r != TrajStore::STEP_DONE) {
+    TextBuf(msg, cap).add(note);
+    return COMMIT_REFUSED;
+  }
+  StoreEntry e;
+  memset(&e, 0, sizeof e);
+  store_.find(upload_name_, &e);
+  TextBuf t(msg, cap);
+  t.add("version=").add_u32(e.seq).add(" waypoints=").add_u32(traj_sink_.waypoint_count()).add(" planned_ms=")
+      .add_u32(traj_sink_.planned_ms()).add(traj_sink_.legacy() ? " format=legacy" : " format=ptrj");
+  return COMMIT_STORED;
+}
+
+void App::upload_abort() { store_.upload_abort(); }
