@@ -3,15 +3,9 @@
 #include <string.h>
 
 #include "link_text.h"
+#include "wrap_time.h"
 
 namespace hostlink {
-
-namespace {
-
-// Wrap-safe "a is at or after b" on a 32-bit millisecond clock.
-bool reached(uint32_t now, uint32_t t) { return (int32_t)(now - t) >= 0; }
-
-}  // namespace
 
 Session::Session() : id_(0), trusted_(false), stream_(nullptr), active_(false), gate_(false), closed_(false) {
   label_[0] = '\0';
@@ -141,7 +135,7 @@ bool Session::reader_stalled() {
     reader_ms_ = now_;
     return false;
   }
-  return reached(now_, reader_ms_ + LINK_READER_STALL_MS);
+  return time_reached(now_, reader_ms_ + LINK_READER_STALL_MS);
 }
 
 // Tell the peer, once there is room, how much it missed.
