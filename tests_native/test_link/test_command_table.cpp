@@ -147,7 +147,10 @@ TEST(CommandTable, DocsListExactlyTheTableWithItsAccessRule) {
 }
 
 TEST(CommandTable, HelpFooterNamesTheControllerCommands) {
-  std::string footer = LINK_HELP_FOOTER_1;
+#define FOOTER_TEXT(text) text "\n"
+  std::string footer = LINK_HELP_FOOTER(FOOTER_TEXT);
+#undef FOOTER_TEXT
+  footer = footer.substr(0, footer.find('\n'));
   size_t p = footer.find("Over TCP, ");
   ASSERT_NE(p, std::string::npos);
   std::istringstream in(footer.substr(p + 10));

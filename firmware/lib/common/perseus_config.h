@@ -1,6 +1,10 @@
 // Every compile-time tunable of the PERSEUS firmware, in one place (grbl's
-// config.h). Run-time settings read from the configuration file start from
-// the defaults here (see settings.h); sizes here fix the RAM budget.
+// config.h): the arm's and the system's here, with unit, range and reason;
+// those that size or time one library's own work beside its code, each
+// named in the index at the end of this file with where it lives (its unit,
+// range and reason stand there). Run-time settings read from the
+// configuration file start from the defaults here (see settings.h); sizes
+// here fix the RAM budget. Context: none (constants only).
 #ifndef PERSEUS_CONFIG_H
 #define PERSEUS_CONFIG_H
 
@@ -120,5 +124,64 @@
 #define PERSEUS_STALL_ERROR 30      // counts behind the goal: a servo holding or following its goal shows less at that current
 #define PERSEUS_STALL_MOTION 10     // counts the horn may move in the window and still be "not following"
 #define PERSEUS_STALL_MS 150        // longer than a load's start-up surge; well under the 3.8 s the tracking limit took
+
+// --- the index: tunables kept beside the code they size or time, by file
+// (each with its unit, range and reason there). Common.ConfigIndexNamesEveryTunable
+// (tests_native/test_common) fails on a define a firmware header adds and
+// this list does not name.
+//
+// firmware/lib/link/link_config.h: the host link's buffers, sessions, time-outs and authentication
+//   LINK_MAX_LINE LINK_MAX_OUT_LINE LINK_OUT_CAPACITY LINK_REPLY_ROOM LINK_IN_CHUNK LINK_UPLOAD_BURST
+//   LINK_MAX_TCP_SESSIONS LINK_MAX_UPLOAD_BYTES LINK_UPLOAD_STALL_MS LINK_REPLY_TIMEOUT_MS
+//   LINK_READER_STALL_MS LINK_PAGE_LINES LINK_KEY_BYTES LINK_NONCE_BYTES LINK_CHALLENGE_MS
+//   LINK_BACKOFF_BASE_MS LINK_BACKOFF_MAX_MS LINK_BACKOFF_FORGET_MS LINK_AUTH_SOURCES
+//   LINK_AUTH_GLOBAL_FAILS LINK_AUTH_GLOBAL_WINDOW_MS LINK_UNAUTH_LIFETIME_MS LINK_IDLE_AUTH_MS
+//   LINK_GATE_OUT_CAPACITY LINK_GATE_MS LINK_PREEMPT_MIN_AGE_MS LINK_DATAGRAM_BURST
+//   LINK_GATE_DEFER_MS LINK_CLOSE_LINGER_MS LINK_UPLOAD_BASE_MS LINK_UPLOAD_MIN_BPS
+// firmware/lib/dxl/dxl_config.h: the Dynamixel master's packet sizes and bus time-outs
+//   DXL_MAX_TX_PACKET DXL_MAX_REPLY_DATA DXL_MAX_REPLIES DXL_TX_STALL_US DXL_BROADCAST_PING_SLOT_US
+//   DXL_RX_CHUNK
+// firmware/lib/dxl/dxl_fast.h: DXL_MAX_FAST_DATA (bytes per actuator of a Fast Sync Read)
+// firmware/lib/chain/chain.h: the chain's scan, retries, boot pings, offline detection, drive limit
+//   PERSEUS_SCAN_MAX_ID PERSEUS_SCAN_SLOTS PERSEUS_VELOCITY_LIMIT PERSEUS_JOB_RETRIES
+//   PERSEUS_BOOT_PING_TRIES PERSEUS_BOOT_PING_WAIT_MS PERSEUS_OFFLINE_SILENCE_MS
+// firmware/lib/motion/motion_types.h: the drive limits bring-up writes and the stall check scales by
+//   PERSEUS_PWM_LIMIT PERSEUS_CURRENT_LIMIT PERSEUS_POSITION_P_GAIN MOTION_PWM_FULL_SCALE
+//   MOTION_STALL_DRAW_FULL MOTION_CHANNEL_NONE
+// firmware/lib/motion/motion_executor.h: the executor's queues and its own run-time defaults
+//   MOTION_EVENT_QUEUE MOTION_WAYPOINTS_PER_CYCLE MOTION_APPROACH_ACCEL_CPS2 MOTION_TRACKING_LAG_CYCLES
+//   MOTION_FEEDBACK_TIMEOUT_MS MOTION_LATE_LIMIT_MS MOTION_MAX_TIMEOUT_MS
+// firmware/lib/motion/motion_health.h: MOTION_GOAL_HISTORY (cycles of goals the tracking check keeps)
+// firmware/lib/store/store_traj.h: the trajectory store's capacity, folder and card I/O chunks
+//   PERSEUS_STORE_MAX_TRAJ PERSEUS_STORE_MAX_BYTES STORE_TRAJ_DIR STORE_RECORD_BYTES
+//   STORE_WRITE_CHUNK STORE_READ_CHUNK
+// firmware/lib/store/store_log.h: the run logs kept, their folder, names and flushing
+//   PERSEUS_LOG_MAX_KEEP STORE_LOG_DIR STORE_LOG_NAME_MAX STORE_LOG_MAX_NUMBER STORE_LOG_FLUSH_MIN
+//   STORE_LOG_LINE_MAX
+// firmware/lib/store/store_fs.h: STORE_PATH_MAX (longest path the store builds)
+// firmware/lib/settings/settings.h: the configuration file's name, line and error limits, defaults
+//   SETTINGS_FILE_NAME SETTINGS_LINE_MAX SETTINGS_MAX_ERRORS SETTINGS_SSID_MAX SETTINGS_PASSWORD_MAX
+//   SETTINGS_KEY_BYTES PERSEUS_DEFAULT_TCP_PORT PERSEUS_DEFAULT_LOG_KEEP SETTINGS_LOG_KEEP_MAX
+// firmware/lib/app/app.h: APP_LOG_WRITE_BUDGET APP_SETTINGS_ERRORS_KEPT (the loop's log writes, status)
+// firmware/lib/app/app_mailbox.h: the queues between the control cycle and the loop
+//   APP_NOTICE_QUEUE APP_NOTICE_RESERVE APP_JOB_RESULT_QUEUE APP_REQUEST_QUEUE APP_TELEMETRY_QUEUE
+// firmware/lib/common/perseus_version.h: PERSEUS_FW_VERSION_MAX; perseus_version.cpp:
+//   PERSEUS_FW_VERSION (set by the build from git, scripts/fw_version.py)
+// firmware/src/due/due_config.h: the Due board's pins, UART and bus buffers, interrupt priorities,
+//   control period bounds, watchdog, card and WiFi/TCP timing
+//   DUE_SD_SELECT_PIN DUE_WIFI_SELECT_PIN DUE_WIFI_READY_PIN DUE_CYCLE_PIN DUE_CONSOLE_BAUD
+//   DUE_CONSOLE_QUEUE DUE_BUS_RX_BYTES DUE_BUS_TX_SLOT DUE_BAUD_MAX_ERROR_PPM DUE_BUS_MARGIN_US
+//   DUE_PRIO_CONSOLE_UART DUE_PRIO_SYSTICK DUE_PRIO_CONTROL DUE_PRIO_USB DUE_CONTROL_MIN_PERIOD_US
+//   DUE_CONTROL_MAX_PERIOD_US DUE_WATCHDOG_MS DUE_FS_HANDLES DUE_FS_READ_CHUNK DUE_WIFI_POLL_MS
+//   DUE_WIFI_JOIN_TIMEOUT_MS DUE_WIFI_LINK_CHECK_MS DUE_WIFI_RETRY_MIN_MS DUE_WIFI_RETRY_MAX_MS
+//   DUE_WIFI_SHIELD_WAIT_MS DUE_TCP_POLL_MS DUE_TCP_READ_BURST DUE_TCP_WRITE_CHUNK DUE_TRNG_SPINS
+// firmware/src/due/due_net.h: DUE_TCP_SLOTS (the link's sessions and its stop gate)
+// firmware/src/native/native_fs.h: NATIVE_FS_HANDLES NATIVE_FS_ROOT_MAX (open files, root path length)
+// firmware/src/native/native_net.h: the Linux board's TCP keep-alive, accept and listen limits
+//   NATIVE_KEEPIDLE_S NATIVE_KEEPINTVL_S NATIVE_KEEPCNT NATIVE_USER_TIMEOUT_MS NATIVE_ACCEPT_PAUSE_MS
+//   NATIVE_LISTEN_QUEUE NATIVE_TCP_CLIENTS
+// firmware/src/native/native_sim.h: NATIVE_SIM_RX_BYTES NATIVE_SIM_MAX_PACKET NATIVE_SIM_LINK_TIMEOUT_MS
+//   (the lock-step link to the emulator)
+// firmware/src/native/native_board.h: NATIVE_SIM_BUS_MARGIN_US (the simulated bus's reply margin)
 
 #endif

@@ -60,7 +60,8 @@
 // The last lines of `help`: what holds for every command. The CONTROLLER
 // commands are named in the order an operator meets them (the command table
 // test checks that these are exactly the table's CONTROLLER commands).
-#define LINK_HELP_FOOTER_1 "NAME: 1-8 of A-Z a-z 0-9 _ -. Over TCP, put run delete torque baud scan reboot"
-#define LINK_HELP_FOOTER_2 "need auth, and one client at a time has control."
+#define LINK_HELP_FOOTER(LINE)                                                        \
+  LINE("NAME: 1-8 of A-Z a-z 0-9 _ -. Over TCP, put run delete torque baud scan reboot") \
+  LINE("need auth, and one client at a time has control.")
 
 #endif

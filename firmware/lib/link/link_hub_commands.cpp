@@ -26,9 +26,10 @@ const char* help_line(size_t i) {
       --i;
     }
   }
-  if (i == 0) return LINK_HELP_FOOTER_1;
-  if (i == 1) return LINK_HELP_FOOTER_2;
-  return nullptr;
+#define LINK_HELP_FOOTER_LINE(text) text,
+  static const char* const footer[] = {LINK_HELP_FOOTER(LINK_HELP_FOOTER_LINE)};
+#undef LINK_HELP_FOOTER_LINE
+  return i < sizeof footer / sizeof footer[0] ? footer[i] : nullptr;
 }
 
 }  // namespace

@@ -2,22 +2,6 @@
 
 #include <string.h>
 
-// Run-time defaults not in perseus_config.h (they only concern the executor).
-#ifndef MOTION_APPROACH_ACCEL_CPS2
-#define MOTION_APPROACH_ACCEL_CPS2 (PERSEUS_MAX_ACCEL_CPS2 / 4)   // gentle start and end
-#endif
-#ifndef MOTION_TRACKING_LAG_CYCLES
-#define MOTION_TRACKING_LAG_CYCLES 2
-#endif
-#ifndef MOTION_FEEDBACK_TIMEOUT_MS
-#define MOTION_FEEDBACK_TIMEOUT_MS 100   // half the servos' bus watchdog
-#endif
-#ifndef MOTION_LATE_LIMIT_MS
-// 3/4 of the servos' bus watchdog: past it they may have stopped on their own
-#define MOTION_LATE_LIMIT_MS (PERSEUS_BUS_WATCHDOG_20MS * 20 * 3 / 4)
-#endif
-#define MOTION_MAX_TIMEOUT_MS 600000UL   // 10 min: longer is a typo, not a setting
-
 // Microseconds from then to now; 0 if now is (slightly) before then, as when
 // start() read the clock after the cycle that follows it did.
 static uint32_t since(uint32_t now_us, uint32_t then_us) {

@@ -43,6 +43,26 @@
 #define MOTION_EVENT_QUEUE 16          // events waiting for the loop (power of two)
 #define MOTION_WAYPOINTS_PER_CYCLE 8   // waypoint passings counted per cycle (late cycles: the rest follow)
 
+// Run-time defaults of MotionSettings not in perseus_config.h (they only
+// concern the executor; perseus_config.h's index names them).
+#ifndef MOTION_APPROACH_ACCEL_CPS2
+#define MOTION_APPROACH_ACCEL_CPS2 (PERSEUS_MAX_ACCEL_CPS2 / 4)   // counts/s^2: gentle start and end of the approach
+#endif
+#ifndef MOTION_TRACKING_LAG_CYCLES
+// control cycles a servo's Present Position trails the goal the tracking
+// check compares it with: the exchange's own delay (the app adds one more,
+// its goals go out at the start of the next cycle); 0..255
+#define MOTION_TRACKING_LAG_CYCLES 2
+#endif
+#ifndef MOTION_FEEDBACK_TIMEOUT_MS
+#define MOTION_FEEDBACK_TIMEOUT_MS 100   // ms without fresh feedback before a fault: half the servos' bus watchdog
+#endif
+#ifndef MOTION_LATE_LIMIT_MS
+// ms a cycle may come late: 3/4 of the servos' bus watchdog, past it they may have stopped on their own
+#define MOTION_LATE_LIMIT_MS (PERSEUS_BUS_WATCHDOG_20MS * 20 * 3 / 4)
+#endif
+#define MOTION_MAX_TIMEOUT_MS 600000UL   // ms, the longest step timeout: 10 min; longer is a typo, not a setting
+
 // Defaults from perseus_config.h.
 void motion_default_settings(MotionSettings* s);
 // True if the settings are usable; else *reason names the bad field.
