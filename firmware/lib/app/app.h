@@ -102,7 +102,12 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void drain_telemetry(bool hold_back = true);
   void on_motion_event(const MotionEvent& e);
   void on_job_result(const ChainJobResult& r);
-  bool post(const ControlRequest& r);
+  // A request to the control side, stamped with the stops asked so far.
+  bool post(const ControlRequest& r) {
+    ControlRequest stamped = r;
+    stamped.stops = stop_count_.load(std::memory_order_acquire);
+    return requests_.push(stamped);
+  }
   // the commands of link_command_table.h whose owner is APP
   void cmd_status(hostlink::Session& s, const hostlink::Command& c);
   int status_line(const StatusSnapshot& snap, uint16_t i, hostlink::TextBuf& t);

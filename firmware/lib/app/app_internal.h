@@ -13,12 +13,14 @@
 
 namespace app_detail {
 
-extern const char* const kChannelNames[PERSEUS_CHANNELS];
+const char* const kChannelNames[PERSEUS_CHANNELS] = {"R0", "R1", "R2", "GRIP"};
 
 // Why nothing may move: the recovery the hardware guide describes.
-extern const char* const kNotOnline;
+const char* const kNotOnline =
+    "the chain is not online (bring-up failed, or an actuator failed since): fix it, then reboot "
+    "(configures and reads back every actuator)";
 // The same for a job's message and a refusal event (shorter buffers).
-extern const char* const kNotOnlineShort;
+const char* const kNotOnlineShort = "the chain is not online: fix it, then reboot (it configures and reads back all)";
 
 inline const char* mode_name(uint8_t m) { return m == MODE_STEP ? "step" : "smooth"; }
 

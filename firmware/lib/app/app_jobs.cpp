@@ -1,7 +1,7 @@
 // Chain jobs from the link: torque, scan, baud and reboot, posted to the
 // control side as a request, and their replies when the job ends (also the
 // bring-up's event).
-// Context: loop(); the job itself runs in the control cycle (chain.cpp).
+// Context: loop(); the job itself runs in the control cycle (chain_cycle.cpp, chain_job.cpp).
 #include "app.h"
 
 #include <string.h>

@@ -129,33 +129,6 @@ void App::start_run(Session& s, uint8_t mode, const char* name) {
   s.ok(t.c_str());
 }
 
-void App::drain_notices() {
-  ChainJobResult jr;
-  while (job_results_.pop(&jr)) on_job_result(jr);  // first: a run's torque-on comes before its start
-  uint32_t untold = waypoints_untold_.load(std::memory_order_relaxed);
-  if (untold != waypoints_untold_told_) {
-    hostlink::Text<LINK_MAX_OUT_LINE> t;
-    t.add("run waypoint events not told=").add_u32(untold - waypoints_untold_told_)
-        .add(" (loop() was held up; the run log has every cycle)");
-    hub_.event(t.c_str());
-    waypoints_untold_told_ = untold;
-  }
-  ControlNotice n;
-  while (notices_.pop(&n)) {
-    switch (n.kind) {
-      case NOTE_MOTION: on_motion_event(n.event); break;
-      case NOTE_REFUSED: {
-        hostlink::Text<LINK_MAX_OUT_LINE> t;
-        t.add("run refused name=").add(run_name_).add(" reason=\"").add(n.reason).add("\"");
-        hub_.event(t.c_str());
-        run_ended();
-        break;
-      }
-      default: break;
-    }
-  }
-}
-
 void App::drain_telemetry(bool hold_back) {
   TelemetrySample s;
   bool watch = hub_.watchers() > 0;

@@ -150,9 +150,17 @@ class Chain {
   void take_positions(uint32_t now_us);
   uint8_t find_slow_channel() const;
   static void leak(uint16_t* units);
-  uint16_t to_bus(uint8_t ch, int32_t file_count) const;
+  // File counts (the trajectory's) to the bus's and back: the gripper's are offset.
+  uint16_t to_bus(uint8_t ch, int32_t file_count) const {
+    int32_t v = file_count + (ch == PERSEUS_GRIPPER_CHANNEL ? cfg_.gripper_offset : 0);
+    if (v < 0) v = 0;
+    if (v > 4095) v = 4095;
+    return static_cast<uint16_t>(v);
+  }
   bool start_periodic_read();
-  int32_t to_file(uint8_t ch, int32_t bus_count) const;
+  int32_t to_file(uint8_t ch, int32_t bus_count) const {
+    return bus_count - (ch == PERSEUS_GRIPPER_CHANNEL ? cfg_.gripper_offset : 0);
+  }
 
   dxl::Master& master_;
   dxl::Port& port_;

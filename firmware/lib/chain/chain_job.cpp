@@ -46,6 +46,16 @@ const char* reply_problem(const dxl::Reply& r) {
 
 }  // namespace
 
+// Worked out when a Firmware Version changes, not every cycle.
+uint8_t Chain::find_slow_channel() const {
+  uint8_t slow = PERSEUS_CHANNELS;
+  for (uint8_t i = 0; i < PERSEUS_CHANNELS; ++i)
+    if (firmware_[i] < dxl::xh430::FAST_SYNC_READ_MIN_FIRMWARE &&
+        (slow == PERSEUS_CHANNELS || firmware_[i] < firmware_[slow]))
+      slow = i;
+  return slow;
+}
+
 bool Chain::start_job(ChainJobKind kind, uint32_t arg, uint8_t id) {
   if (job_ != JOB_NONE || plan_of(kind) == nullptr) return false;
   if (kind == JOB_TORQUE_ON && !online_) return false;  // never torque on an unchecked chain

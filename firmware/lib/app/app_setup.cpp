@@ -1,35 +1,19 @@
-// The firmware's set-up and its slow loop, the same on every board.
-// Context: setup() runs once, before the control interrupt starts; loop()
-// and all it calls run in the main loop, where a board call (WiFi, the card)
-// may block. The loop side reaches the control side only through the request
-// queue (post) and reads it through the notice, job-result and telemetry
-// queues and the status board (app_control.cpp is the other end).
+// The firmware's set-up, the same on every board: the configuration file
+// read and turned into the chain's, the executor's and the checks' settings,
+// the link and the network opened, the bring-up posted to the control side,
+// the control interrupt started.
+// Context: the constructor and setup() run once, before the control
+// interrupt starts (setup() starts it at its end); fitted_period_us() is
+// also the control cycle's (with say = false it touches nothing but its result).
 #include "app.h"
 
 #include <string.h>
 
-#include "app_internal.h"
 #include "link_text.h"
-#include "perseus_version.h"
 #include "settings_geometry.h"
 
 using hostlink::LinkHub;
 using hostlink::TextBuf;
-
-using namespace app_detail;
-
-namespace app_detail {
-
-const char* const kChannelNames[PERSEUS_CHANNELS] = {"R0", "R1", "R2", "GRIP"};
-
-// Why nothing may move: the recovery the hardware guide describes.
-const char* const kNotOnline =
-    "the chain is not online (bring-up failed, or an actuator failed since): fix it, then reboot "
-    "(configures and reads back every actuator)";
-// The same for a job's message and a refusal event (shorter buffers).
-const char* const kNotOnlineShort = "the chain is not online: fix it, then reboot (it configures and reads back all)";
-
-}  // namespace app_detail
 
 App::App(Board& board)
     : board_(board),
@@ -106,20 +90,6 @@ void App::setup() {
   board_.start_control(period_us_);
 
   banner_due_ = true;  // said on the first loop(), once the console session is up
-}
-
-// The ready line and any set-up warning, to every session there is.
-void App::say_banner() {
-  hostlink::Text<LINK_MAX_OUT_LINE> hello;
-  hello.add("perseus ready board=").add(board_.name()).add(" baud=").add_u32(settings_.bus_baud)
-      .add(" rate_hz=").add_u32(1000000u / period_us_).add(" config_errors=").add_u32(settings_errors_)
-      .add(" version=").add(perseus_fw_version());
-  hub_.event(hello.c_str());
-  if (setup_note_[0]) {
-    hostlink::Text<LINK_MAX_OUT_LINE> warn;
-    warn.add("setup warning: ").add(setup_note_);
-    hub_.event(warn.c_str());
-  }
 }
 
 // Reads PERSEUS.CFG through the settings parser; a missing file means defaults.
@@ -231,27 +201,4 @@ uint32_t App::fitted_period_us(bool fast, bool say) {
   }
   if (hz < PERSEUS_MIN_CONTROL_HZ) hz = PERSEUS_MIN_CONTROL_HZ;
   return 1000000u / hz;
-}
-
-// --- the loop -------------------------------------------------------------
-
-bool App::post(const ControlRequest& r) {
-  ControlRequest stamped = r;
-  stamped.stops = stop_count_.load(std::memory_order_acquire);
-  return requests_.push(stamped);
-}
-
-void App::loop() {
-  uint32_t now = board_.millis();
-  drain_notices();
-  drain_telemetry();
-  run_log_.service(APP_LOG_WRITE_BUDGET);
-  watch_run_log();
-  service_run_check();
-  hub_.service(now);
-  if (banner_due_) {
-    banner_due_ = false;
-    say_banner();
-  }
-  board_.network_service(hub_);
 }

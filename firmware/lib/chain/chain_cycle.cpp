@@ -1,7 +1,8 @@
 // The servo chain's periodic exchange: the configuration, the rates a bus
 // can carry, and each control cycle's collect (the replies, feedback,
 // missed and corrupt replies, an actuator gone offline) and send (goals
-// and the periodic read). Set-up jobs are chain_job.cpp.
+// and the periodic read). Set-up jobs are chain_job.cpp, which the cycle
+// drives (job_step_start, job_step_done).
 // Context: the control cycle (the Due's control interrupt), except
 // configure() and the constructor (set-up, before it starts) and the
 // static rate figures (anywhere). Never blocks: the dxl::Master's deadlines
@@ -103,17 +104,6 @@ void Chain::configure(const ChainConfig& c) {
   online_ = false;
 }
 
-uint16_t Chain::to_bus(uint8_t ch, int32_t file_count) const {
-  int32_t v = file_count + (ch == PERSEUS_GRIPPER_CHANNEL ? cfg_.gripper_offset : 0);
-  if (v < 0) v = 0;
-  if (v > 4095) v = 4095;
-  return static_cast<uint16_t>(v);
-}
-
-int32_t Chain::to_file(uint8_t ch, int32_t bus_count) const {
-  return bus_count - (ch == PERSEUS_GRIPPER_CHANNEL ? cfg_.gripper_offset : 0);
-}
-
 // Sync Write of 4 x 4 bytes and Sync Read of 4 x 10 bytes (dynamixel-xh430.md)
 uint32_t Chain::exchange_bytes_out(bool with_goals) {
   const uint32_t sync_write = 10 + 4 + PERSEUS_CHANNELS * (1 + 4);  // framing 10, addr+len 4, id+data each
@@ -151,16 +141,6 @@ uint32_t Chain::max_rate_hz(uint32_t baud, uint16_t return_delay_us, bool fast) 
   if (need < PERSEUS_CYCLE_CPU_US) need = PERSEUS_CYCLE_CPU_US;
   uint64_t hz = 1000000ull / need;
   return hz > PERSEUS_MAX_CONTROL_HZ ? PERSEUS_MAX_CONTROL_HZ : static_cast<uint32_t>(hz);
-}
-
-// Worked out when a Firmware Version changes, not every cycle.
-uint8_t Chain::find_slow_channel() const {
-  uint8_t slow = PERSEUS_CHANNELS;
-  for (uint8_t i = 0; i < PERSEUS_CHANNELS; ++i)
-    if (firmware_[i] < dxl::xh430::FAST_SYNC_READ_MIN_FIRMWARE &&
-        (slow == PERSEUS_CHANNELS || firmware_[i] < firmware_[slow]))
-      slow = i;
-  return slow;
 }
 
 // The periodic read of the feedback block (current, velocity, position), in
