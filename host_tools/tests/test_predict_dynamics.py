@@ -248,8 +248,8 @@ def test_step_mode_shakes_the_base_more_than_smooth(push):
 
 
 def test_from_log_follows_what_the_arm_did(push, tmp_path):
-    res, log_path, cap = simulated_run(push, "rail", 0.5, str(tmp_path), extra_column="sent")
-    log = read_runlog(log_path)            # tolerates the extra trailing column
+    res, log_path, cap = simulated_run(push, "rail", 0.5, str(tmp_path), sent=True)
+    log = read_runlog(log_path)            # the 13-column log with `sent`
     r = run_predict("rail", runlog=log, coast_s=0.5)
     assert r.total["v1_dy_m"] == pytest.approx(res.total["v1_dy_m"], rel=0.05)
 
@@ -268,7 +268,8 @@ def test_json_shape(capsys, push_path):
     lines = out.strip().splitlines()
     assert len(lines) == 1
     obj = json.loads(lines[0])
-    assert list(obj) == ["scenario", "phases", "total"]
+    assert list(obj) == ["scenario", "assumptions", "phases", "total", "saturation"]
+    assert any("servo" in a for a in obj["assumptions"])
     assert obj["scenario"] == "rail"
     assert [p["name"] for p in obj["phases"]] == ["actuation", "coast"]
     for p in obj["phases"]:
@@ -300,6 +301,11 @@ def test_toro_scenario_cli(capsys, push_path):
     assert rc == 0, err
     obj = json.loads(out)
     assert obj["phases"][0]["com_dx_m"] == pytest.approx(0.062, rel=0.05)
+    # the reading that reproduces Table 7 is said, in --json and in the text (issue 22 §2)
+    said = " | ".join(obj["assumptions"])
+    assert "0.5 times Table 3" in said and "torques none" in said and "coast restarted" in said
+    rc, out, err = run_cli(capsys, push_path, "--scenario", "toro")
+    assert "Table 3 initial state" not in out and "0.5 times Table 3's" in out and "coast restarted" in out
 
 
 def test_bad_input_not_a_trajectory(capsys, tmp_path):
@@ -325,12 +331,13 @@ def test_bad_input_log_with_gaps(capsys, push_path, tmp_path):
     write_runlog(str(log), t, goal, goal)
     rc, out, err = run_cli(capsys, push_path, "--scenario", "rail", "--from-log", log)
     assert rc == 2
-    assert "gap of 310 ms" in err and "gappy.csv" in err
+    # the one strict reader's error (as export_run.py gives it), with file and line
+    assert "gap: cycle 49 is followed by 80 (30 samples missing)" in err and "gappy.csv:53:" in err
 
 
 def test_bad_input_not_a_run_log_and_bad_coast(capsys, push_path):
     rc, out, err = run_cli(capsys, push_path, "--scenario", "rail", "--from-log", push_path)
-    assert rc == 2 and "not a run log" in err
+    assert rc == 2 and "not a PERSEUS run log" in err
     rc, out, err = run_cli(capsys, push_path, "--scenario", "rail", "--coast", "-1")
     assert rc == 2 and "--coast" in err
     rc, out, err = run_cli(capsys, push_path, "--scenario", "rail", "--animate", "x.avi")
@@ -357,16 +364,21 @@ def test_make_sim_addition(push, tmp_path):
     from perseus.dynamics.simhook import fss_summary
     import re
     res, log_path, cap = simulated_run(push, "rail", 0.5, str(tmp_path))
-    text, gif, wall = fss_summary(log_path, str(tmp_path), coast_s=1.0)
+    text, gif, wall = fss_summary(log_path, str(tmp_path), coast_s=1.0, band_runs=4)
     m = re.match(r", FSS \(rail\): ΔX ([-+]\d+\.\d+) m, rotation ([-+]\d+\.\d)° \(ΔY ([-+]\d+\.\d+) m", text)
     assert m, text
+    # the band of the assumed numbers on the same line (issue 22 §3)
+    b = re.search(r", band over 4 runs: ΔY \[([-+]\d+\.\d+), ([-+]\d+\.\d+)\] m, rotation \[([-+]\d+\.\d), "
+                  r"([-+]\d+\.\d)\]°", text)
+    assert b, text
+    assert float(b.group(1)) <= float(m.group(3)) <= float(b.group(2))
     assert float(m.group(3)) == pytest.approx(res.phases[0]["v1_dy_m"] + 1.0 * -0.07, abs=0.03)
     assert os.path.getsize(gif) > 1000 and os.path.exists(os.path.join(str(tmp_path), "fss_rail.png"))
     # a broken log does not break `make sim`: the addition says what failed
     bad = tmp_path / "bad.csv"
     bad.write_text("nothing\n")
     text, gif, wall = fss_summary(str(bad), str(tmp_path), coast_s=1.0)
-    assert "prediction failed" in text and "not a run log" in text and gif is None
+    assert "prediction failed" in text and "not a PERSEUS run log" in text and gif is None
 
 
 def test_legacy_trajectory_is_accepted(capsys, push, tmp_path):

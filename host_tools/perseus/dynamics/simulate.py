@@ -8,6 +8,8 @@ execute it, or the present positions of a real run log:
     step    the original behaviour: one waypoint's goal at a time, the next
             only once every joint is within step_tolerance counts
     log     the present positions the arm logged, interpolated
+    sent    the goals a run log says were sent, each held until the next
+            (identify.py: the servo model against the logged present positions)
 
 Each goal goes through the XH430's profile generator (velocity and
 acceleration limited at the motor's limits, the "as fast as possible" profile)
@@ -23,8 +25,9 @@ from typing import List, Optional
 import numpy as np
 
 from .. import units
-from .model import CONTACT_SCENARIOS, SCENARIOS, build_model
+from .model import CONTACT_SCENARIOS, INTEGRATOR, SCENARIOS, TIMESTEP_S, build_model
 from .params import load_params
+from .torque import available_torque
 
 CONTROL_PERIOD_S = 0.010       # the firmware's control cycle at control_hz 100 (docs/configuration.md)
 STEP_TOLERANCE_COUNTS = 10     # the device's step_tolerance default
@@ -91,6 +94,8 @@ class Result:
     release_s: Optional[float] = None
     contact_lost_s: Optional[float] = None
     peaks: dict = field(default_factory=dict)
+    saturation: dict = field(default_factory=dict)   # joint -> {"s": time at the limit, "first_s"}
+    assumptions: List[str] = field(default_factory=list)
     phases: List[dict] = field(default_factory=list)
     total: dict = field(default_factory=dict)
     wall_s: float = 0.0
@@ -98,7 +103,14 @@ class Result:
 
     def to_json(self):
         """The --json object of predict.py."""
-        return {"scenario": self.scenario, "phases": self.phases, "total": self.total}
+        return {"scenario": self.scenario, "assumptions": self.assumptions, "phases": self.phases,
+                "total": self.total, "saturation": self.saturation}
+
+    def saturation_warnings(self):
+        """One line per joint whose servo ran at its torque limit, with for how long."""
+        return ["WARNING: servo %s at its torque limit for %.3f s (from t = %.3f s): the joints do not "
+                "follow the trajectory there" % (j, v["s"], v["first_s"])
+                for j, v in self.saturation.items() if v["s"] > 0]
 
 
 def phase_row(name, t0, t1, t, v1, v2, com, joints=None):
@@ -180,6 +192,32 @@ class _Profile:
         return self.q
 
 
+FOOTPRINT_GRID = 8             # points per side of the footprint friction's quadrature
+FOOTPRINT_V_EPS = 1e-3         # m/s: below this slip speed the friction grows linearly (regularised)
+
+
+def footprint_points(side_m, n=FOOTPRINT_GRID):
+    """(n*n, 2) midpoints of an n x n grid over a square footprint, about its centre."""
+    c = (np.arange(n) + 0.5) / n * side_m - side_m / 2
+    gx, gy = np.meshgrid(c, c)
+    return np.stack([gx.ravel(), gy.ravel()], axis=1)
+
+
+def footprint_friction(force_n, pts_body, yaw, v_xy, omega, v_eps=FOOTPRINT_V_EPS):
+    """Coulomb friction of a sliding square footprint under uniform pressure: (Fx, Fy, Mz).
+
+    Each patch of the footprint feels force_n / patches against its own sliding velocity
+    v + omega x r, so the force opposes the sliding (never more than force_n, in any
+    direction) and the torque comes from the same patches: a body that slides fast
+    feels little friction torque, one that spins in place the full 0.38 side force_n."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    r = pts_body @ np.array([[c, s], [-s, c]])
+    u = np.stack([v_xy[0] - omega * r[:, 1], v_xy[1] + omega * r[:, 0]], axis=1)
+    speed = np.hypot(u[:, 0], u[:, 1])
+    f = -(force_n / len(r)) * u / np.maximum(speed, v_eps)[:, None]
+    return float(f[:, 0].sum()), float(f[:, 1].sum()), float(np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]))
+
+
 def _replay(m, qs, moving, masses, v2q, end_mass_id):
     """System CoM (n, 2) and the second body's pose (n, 3) or None, from recorded qpos."""
     import mujoco
@@ -199,8 +237,9 @@ def _replay(m, qs, moving, masses, v2q, end_mass_id):
     return com, v2
 
 
-def simulate(drive, scenario, coast_s=18.0, params=None):
-    """Run `drive` in `scenario`, then coast for coast_s: a Result."""
+def simulate(drive, scenario, coast_s=18.0, params=None, timestep_s=None):
+    """Run `drive` in `scenario`, then coast for coast_s: a Result (timestep_s: another
+    time step than the model's, for the time-step check)."""
     import time
     import mujoco
     if scenario not in SCENARIOS:
@@ -210,7 +249,7 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
     started = time.perf_counter()
     p = params or load_params()
     q_start = drive.start_deg()
-    m = build_model(scenario, q_start, p)
+    m = build_model(scenario, q_start, p, timestep_s)
     d = mujoco.MjData(m)
     dt = m.opt.timestep
     jq = [m.joint(j.name).qposadr[0] for j in p.joints]
@@ -227,6 +266,34 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
     prof = _Profile(_joint_rad(drive.goals[0, :3]), p.servo.no_load_speed_rad_s, p.servo.max_accel_rad_s2)
     d.ctrl[:] = prof.q
     mujoco.mj_forward(m, d)
+    jv = [m.joint(j.name).dofadr[0] for j in p.joints]
+    # the air bearings' footprint friction on every floating body
+    floating = [("base_", p.base.side_m)] + ([("fss2_", p.fss2.side_m)] if scenario == "floating-fss" else [])
+    f_c = p.table.air_bearing_friction_n
+    bodies = [([m.joint(pre + a).dofadr[0] for a in ("x", "y", "yaw")],
+               m.joint(pre + "yaw").qposadr[0], footprint_points(side)) for pre, side in floating] if f_c > 0 else []
+
+    def table_friction():
+        for dofs, yaw_q, pts in bodies:
+            fx, fy, mz = footprint_friction(f_c, pts, d.qpos[yaw_q], d.qvel[dofs[:2]], d.qvel[dofs[2]])
+            d.qfrc_applied[dofs] = (fx, fy, mz)
+    sat_s = np.zeros(3)
+    sat_first = [None, None, None]
+
+    def servo_limits():
+        """The torque-speed curve as the actuators' force range at the joints' present speed."""
+        w = d.qvel[jv]
+        m.actuator_forcerange[:3, 0] = -available_torque(p, w, -1.0)
+        m.actuator_forcerange[:3, 1] = available_torque(p, w, 1.0)
+
+    def note_saturation(step_s):
+        f = d.actuator_force[:3]
+        lim = np.where(f >= 0, m.actuator_forcerange[:3, 1], -m.actuator_forcerange[:3, 0])
+        at = np.abs(f) >= 0.999 * lim
+        for i in np.nonzero(at)[0]:
+            sat_s[i] += step_s
+            if sat_first[i] is None:
+                sat_first[i] = d.time
 
     rec_t, rec_q = [], []
 
@@ -260,6 +327,9 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
             g = drive.goals[k]
         elif drive.mode == "log":
             g = np.array([np.interp(t, drive.t_goal, drive.goals[:, c]) for c in range(4)])
+        elif drive.mode == "sent":
+            k = max(0, min(int(np.searchsorted(drive.t_goal, t + 1e-9, side="right")) - 1, n_goals - 1))
+            g = drive.goals[k]
         else:
             g = drive.goals[leg]
             if np.all(np.abs(d.qpos[jq] - _joint_rad(g[:3])) <= tol) or t - leg_started > STEP_TIMEOUT_S:
@@ -270,6 +340,7 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
                 leg_started = t
                 g = drive.goals[leg]
         d.ctrl[:] = prof.step(_joint_rad(g[:3]), dt)
+        servo_limits()
         if contact:
             closed = g[3] >= release_counts
             if d.eq_active[grip_eq] and not closed:
@@ -277,12 +348,14 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
                 release_s = t
             if release_s is not None and pad_pushing():
                 last_contact_s = t
+        table_friction()
         mujoco.mj_step(m, d)
+        note_saturation(dt)
         record()
     act_end = d.time
     # --- coast: the joints hold their last goal ----------------------------------------
     if m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
-        m.opt.timestep = dt = COAST_TIMESTEP_RK4_S
+        m.opt.timestep = dt = COAST_TIMESTEP_RK4_S * (dt / TIMESTEP_S)
     n_sub = max(1, int(round(COAST_SAMPLE_S / dt)))
     n_coast = int(round(coast_s / (n_sub * dt)))
     final_goal = _joint_rad(drive.goals[-1, :3]) if drive.mode != "step" else _joint_rad(drive.goals[leg, :3])
@@ -291,8 +364,18 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
         if not settled:
             for _ in range(n_sub):
                 d.ctrl[:] = prof.step(final_goal, dt)
+                servo_limits()
+                table_friction()
                 mujoco.mj_step(m, d)
-            settled = bool(np.all(prof.q == final_goal))
+                note_saturation(dt)
+            # settled: the profile is at the goal and the joints are there (a saturated
+            # servo still on its way keeps its speed-dependent limit updated)
+            settled = bool(np.all(prof.q == final_goal)
+                           and np.all(np.abs(d.qpos[jq] - final_goal) < 2 * RAD_PER_COUNT))
+        elif bodies:
+            for _ in range(n_sub):
+                table_friction()
+                mujoco.mj_step(m, d)
         else:
             mujoco.mj_step(m, d, n_sub)
         if contact and release_s is not None and pad_pushing():
@@ -307,7 +390,39 @@ def simulate(drive, scenario, coast_s=18.0, params=None):
     res = Result(scenario=scenario, mode=drive.mode, t=t, v1=v1, v2=v2, com=com, joints=joints,
                  actuation_end_s=act_end, release_s=release_s,
                  contact_lost_s=(last_contact_s if last_contact_s is not None else release_s),
-                 peaks=base_peaks(t, v1, act_end), phases=phases, total=total)
+                 peaks=base_peaks(t, v1, act_end), phases=phases, total=total,
+                 saturation={j.name: {"s": round(float(sat_s[i]), 6),
+                                      "first_s": None if sat_first[i] is None else round(float(sat_first[i]), 6)}
+                             for i, j in enumerate(p.joints)})
     res.wall_s = time.perf_counter() - started
     res.geometry = {"q_start_deg": q_start, "scenario": scenario}
+    res.assumptions = assumptions(scenario, drive.mode, p)
     return res
+
+
+def assumptions(scenario, mode, p):
+    """What a MuJoCo run assumes, in words (printed with every result and in --json)."""
+    sv, tb, g = p.servo, p.table, p.gripper
+    out = ["joints driven %s" % {"smooth": "by the PCHIP goal in counts every 10 ms (the firmware's smooth run)",
+                                 "step": "one waypoint at a time, the next within %d counts (step run)"
+                                         % STEP_TOLERANCE_COUNTS,
+                                 "log": "by the run log's present positions",
+                                 "sent": "by the run log's goals, each held until the next"}[mode],
+           "servo: PD %.3g N m/rad, %.3g N m s/rad behind the XH430 profile generator, torque limited by "
+           "the linear torque-speed curve %.2f N m stall to %.3g rad/s no load" % (
+               sv.kp_nm_per_rad, sv.kd_nms_per_rad, sv.stall_torque_nm, sv.no_load_speed_rad_s),
+           "time step %.3g ms (integrator %s)" % (1000 * TIMESTEP_S, INTEGRATOR.get(scenario, "implicitfast"))]
+    # (the time step of a run with another one is said by the time-step check)
+    if scenario in CONTACT_SCENARIOS:
+        out.append("gripper holds (weld) while its goal is above %.0f deg, then pushes by contact, pad "
+                   "friction mu %.2f" % (g.release_deg, g.friction_mu))
+    if True:
+        out.append("floating bodies: air-bearing Coulomb friction %.3g N, planar over the footprint against "
+                   "its sliding, drag %.3g N s/m (assumed, see params.json)" % (
+                       tb.air_bearing_friction_n, tb.air_drag_n_s_per_m))
+    if scenario == "static-fss":
+        out.append("the other FSS rests on the table: Coulomb friction mu %.2f of its weight"
+                   % tb.static_fss_friction_mu)
+    if scenario == "free":
+        out.append("the other FSS held rigidly by the gripper (end mass), no external force")
+    return out
