@@ -14,7 +14,8 @@
 //   ACCESS      who may run it over TCP (Access): ANYONE, AUTHENTICATED, CONTROLLER (authenticated
 //               and holding control; taken if free). The USB console is trusted: always allowed.
 //   DURING_RUN  RUN_OK: allowed while a trajectory runs; RUN_BUSY: refused then with
-//               "error busy: a run is in progress (NAME); stop it first"
+//               "error busy: a run is in progress (NAME); stop it first" (checked by the
+//               app, which knows the run: a HUB command is always RUN_OK)
 //   OWNER       HUB: LinkHub::handler runs it; APP: the firmware's CommandHandler (App::handler)
 //   help lines  what `help` prints, in this order, padded by hand to the 25th column
 //
