@@ -2,6 +2,10 @@
 // slow work (host link, card, logs), control_cycle() drives the arm at the
 // control rate and touches only the servo port and memory, so the Due can
 // call it from a timer interrupt while loop() is stuck in a WiFi call.
+// A file per context: app_setup.cpp (set-up), app_loop.cpp (the loop's
+// round), app_control.cpp (the control interrupt), app_commands.cpp (the
+// command table's APP commands) with their handlers by concern in
+// app_run.cpp, app_jobs.cpp, app_store.cpp and app_reply.cpp.
 #ifndef APP_H
 #define APP_H
 

@@ -1,6 +1,7 @@
 // The command language of the host link: one line -> one Command with its
-// arguments checked, or an error that names what was wrong. The grammar is
-// docs/host-link.md.
+// arguments checked, or an error that names what was wrong. The commands
+// are link_command_table.h's, the grammar docs/host-link.md. Context: the
+// link's (loop()); pure functions of their arguments.
 #ifndef LINK_COMMAND_H
 #define LINK_COMMAND_H
 
