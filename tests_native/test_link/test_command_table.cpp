@@ -98,7 +98,9 @@ TEST(CommandTable, VerbsAreTheTableInOrderAndWordsAreUnique) {
     EXPECT_EQ(std::string(verb_word(c.verb)), c.word);
     EXPECT_EQ(verb_changes_state(c.verb), c.access == Access::CONTROLLER) << c.word;
     EXPECT_EQ(first_word(c.help), c.word) << "help line of " << c.word << ": " << c.help;
-    if (c.owner == Owner::HUB) EXPECT_TRUE(c.during_run) << c.word << ": only the app can refuse during a run";
+    if (c.owner == Owner::HUB) {
+      EXPECT_TRUE(c.during_run) << c.word << ": only the app can refuse during a run";
+    }
   }
   EXPECT_EQ(command_spec(Verb::NONE), nullptr);
 }
