@@ -2,6 +2,10 @@
 // slow work (host link, card, logs), control_cycle() drives the arm at the
 // control rate and touches only the servo port and memory, so the Due can
 // call it from a timer interrupt while loop() is stuck in a WiFi call.
+// A file per context: app_setup.cpp (set-up), app_loop.cpp (the loop's
+// round), app_control.cpp (the control interrupt), app_commands.cpp (the
+// command table's APP commands) with their handlers by concern in
+// app_run.cpp, app_jobs.cpp, app_store.cpp and app_reply.cpp.
 #ifndef APP_H
 #define APP_H
 
@@ -102,11 +106,17 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void drain_telemetry(bool hold_back = true);
   void on_motion_event(const MotionEvent& e);
   void on_job_result(const ChainJobResult& r);
-  bool post(const ControlRequest& r);
-  void cmd_status(hostlink::Session& s);
+  // A request to the control side, stamped with the stops asked so far.
+  bool post(const ControlRequest& r) {
+    ControlRequest stamped = r;
+    stamped.stops = stop_count_.load(std::memory_order_acquire);
+    return requests_.push(stamped);
+  }
+  // the commands of link_command_table.h whose owner is APP
+  void cmd_status(hostlink::Session& s, const hostlink::Command& c);
   int status_line(const StatusSnapshot& snap, uint16_t i, hostlink::TextBuf& t);
   void say_banner();
-  void cmd_list(hostlink::Session& s);
+  void cmd_list(hostlink::Session& s, const hostlink::Command& c);
   void cmd_show(hostlink::Session& s, const hostlink::Command& c);
   void cmd_run(hostlink::Session& s, const hostlink::Command& c);
   bool run_preconditions(hostlink::Session& s);
@@ -115,6 +125,9 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void start_run(hostlink::Session& s, uint8_t mode, const char* name);
   void cmd_delete(hostlink::Session& s, const hostlink::Command& c);
   void cmd_log(hostlink::Session& s, const hostlink::Command& c);
+  void cmd_torque(hostlink::Session& s, const hostlink::Command& c);
+  void cmd_scan(hostlink::Session& s, const hostlink::Command& c);
+  void cmd_reboot(hostlink::Session& s, const hostlink::Command& c);
   void cmd_job(hostlink::Session& s, uint8_t job, uint32_t arg);
   void cmd_baud(hostlink::Session& s, const hostlink::Command& c);
   void run_ended();
