@@ -7,9 +7,9 @@ import sys
 
 import pytest
 
+import due_build  # scripts/ is on pytest.ini's pythonpath
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-import due_build  # noqa: E402
 
 
 def fake_tree(tmp_path, name, files):
