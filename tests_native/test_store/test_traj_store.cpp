@@ -401,6 +401,16 @@ TEST_P(StoreRecordFault, CommitRecordWhoseOnlyFaultIsItsSequence) {
   expect_older_current("commit record sequence");
 }
 
+// The commit record's content CRC is one bit off from the header's, its own
+// CRC checks: header and commit disagree on the content, so the slot is not
+// committed (issue 25: a compare of 8 bytes instead of 12 left the CRC out).
+TEST_P(StoreRecordFault, CommitRecordWhoseOnlyFaultIsItsContentCrc) {
+  std::string raw = two_committed_slots();
+  raw.replace(raw.size() - 20, 20, store_record(raw.substr(raw.size() - 20, 4), 2, 250, ref_crc32(v2) ^ 1u));
+  card->write("TRAJ/PUSH.T1", raw);
+  expect_older_current("commit record content CRC");
+}
+
 TEST_P(StoreRecordFault, SequenceChangedWithoutItsCrc) {
   std::string raw = two_committed_slots();
   put_le32(raw, raw.size() - 16, 7);  // the CRC no longer checks

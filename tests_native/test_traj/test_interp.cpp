@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <math.h>
+#include <memory>
 #include <string.h>
 #include "traj_interp.h"
 #include "traj_test_util.h"
@@ -444,4 +445,114 @@ TEST(Interp, SScaleIsTheExactQuotient) {
       ASSERT_GT(got, exact - 1.5) << "h " << h << " dt " << dt;
     }
   }
+}
+
+namespace {
+
+// The goal the cursor's own fixed-point cubic gives at its s, from an exact
+// rational reference: C = start + s (q0 + s (q1 + s q2)) in Q12 with s = sq / 2^29,
+// held as C 2^87 in 128-bit integers. The goal rounds C to a count, halves up:
+// it changes at the boundaries B = k 4096 - 2048 (integers in Q12). The firmware
+// rounds each product to the nearest Q12 unit: the first two are off by half a
+// unit at most, which reaches the last product as y = a2 s within
+// b = (s + s^2) / 2 of C; the last rounds y to an integer, so the goal is B's
+// upper side when C >= B + b - 1/2 and its lower side when C < B - b - 1/2.
+// Outside that band the goal is exact. A product truncated instead of rounded
+// errs by up to s + s^2 one way, so a goal just above a boundary falls below.
+// Returns 0: C within the band (not judged), 1: judged, 2: judged and above a
+// boundary by less than s + s^2 (where a truncating product shows).
+int expect_fixed_goal_exact(const TrajCursor& c, uint32_t us, uint8_t ch, uint16_t got) {
+  const uint32_t dt = us - c.t0_us;
+  const int64_t sq = (int64_t)(((uint64_t)dt * c.inv_q + ((uint64_t)1 << (c.inv_shift - 1))) >> c.inv_shift);
+  const __int128 S = sq;
+  const __int128 one = 1;
+  const __int128 q87 = (__int128)c.start[ch] * (one << 99) + (__int128)c.q[ch][0] * S * (one << 58) +
+                       (__int128)c.q[ch][1] * S * S * (one << 29) + (__int128)c.q[ch][2] * S * S * S;
+  const __int128 x = q87 + (__int128)2048 * (one << 87);  // + half a count: floor gives the rounded goal
+  const __int128 unit = one << 99;                          // one count
+  __int128 goal = x / unit;
+  if (x - goal * unit < 0) --goal;                          // floor for a negative x
+  const __int128 r = x - goal * unit;                       // C - B for the boundary B below C
+  const double above = (double)r / 154742504910672534362390528.0;  // 2^87: in Q12 units
+  const double below = 4096.0 - above;                             // B' - C for the boundary above
+  const double s = (double)sq / 536870912.0;
+  const double b = 0.5 * (s + s * s);
+  const double eps = 1e-6;
+  if (above < b - 0.5 + eps || below <= b + 0.5 + eps) return 0;
+  const int64_t g = (int64_t)goal;
+  const uint16_t want = g < c.lo[ch] ? c.lo[ch] : (g > c.hi[ch] ? c.hi[ch] : (uint16_t)g);
+  EXPECT_EQ(got, want) << "us " << us << " ch " << int(ch) << " seg " << c.seg << ": C is " << above
+                       << " Q12 units above a half count, " << below << " below the next";
+  return above < s + s * s ? 2 : 1;
+}
+
+}  // namespace
+
+// The fixed-point cubic rounds each of its products to nearest: against the
+// exact value of the cursor's own coefficients the goal is exact outside a band
+// under one Q12 unit wide at a half count (expect_fixed_goal_exact; the 6/4096
+// tolerance against the float curve, above, let truncated products pass).
+TEST(Interp, FixedPointGoalsAreTheirCubicRoundedExactly) {
+  uint32_t seed = 424242;
+  auto rnd = [&seed](uint32_t n) {
+    seed = seed * 1103515245u + 12345u;
+    return (seed >> 8) % n;
+  };
+  uint32_t judged = 0, tight = 0;
+  for (int trial = 0; trial < 4; ++trial) {
+    traj_clear(&g_t);
+    uint32_t t_ms = 0;
+    uint16_t g[4] = {2048, 2048, 2048, 1};
+    for (uint16_t k = 0; k < 40; ++k) {
+      traj_add(&g_t, t_ms, g[0], g[1], g[2], g[3]);
+      t_ms += 50 + rnd(2000);
+      for (int ch = 0; ch < 4; ++ch) g[ch] = (uint16_t)((g[ch] + 4096 + (int)rnd(1601) - 800) % 4096);
+    }
+    TrajCursor c;
+    traj_cursor_reset(&c);
+    const uint32_t end_us = g_t.wp[g_t.count - 1].t_ms * 1000u;
+    for (uint32_t us = 0; us < end_us; us += 701 + rnd(600)) {
+      uint16_t out[PERSEUS_CHANNELS];
+      traj_sample(g_t, &c, us, out);
+      ASSERT_EQ(c.float_only, 0);
+      for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
+        if (c.flat & (1u << ch)) continue;
+        const int k = expect_fixed_goal_exact(c, us, ch, out[ch]);
+        judged += k > 0;
+        tight += k == 2;
+      }
+      if (::testing::Test::HasFailure()) return;
+    }
+  }
+  // the check had samples, and many near enough a half count that a truncating product would show
+  EXPECT_GT(judged, 100000u);
+  EXPECT_GT(tight, 50u);
+}
+
+// The look-ahead in the last segment has no next segment to work on: it
+// must not touch wp[count] (one past the last waypoint; here one past the
+// end of the allocation, which AddressSanitizer sees). Value check: it
+// takes no step there.
+TEST(Interp, LookAheadInTheLastSegmentReadsNothingPastTheEnd) {
+  std::unique_ptr<Trajectory> t(new Trajectory);
+  traj_clear(t.get());
+  for (uint32_t k = 0; k < PERSEUS_MAX_WAYPOINTS; ++k)
+    traj_add(t.get(), k + 1 < PERSEUS_MAX_WAYPOINTS ? k * 2 : k * 2 + 200, (uint16_t)(1000 + (k % 3) * 300),
+             (uint16_t)(1000 + k), 2048, 1);
+  ASSERT_EQ(t->count, PERSEUS_MAX_WAYPOINTS);
+  TrajCursor c;
+  traj_cursor_reset(&c);
+  const uint32_t last_seg_us = t->wp[PERSEUS_MAX_WAYPOINTS - 2].t_ms * 1000u;
+  const uint32_t end_us = t->wp[PERSEUS_MAX_WAYPOINTS - 1].t_ms * 1000u;
+  uint32_t in_last = 0;
+  for (uint32_t us = last_seg_us - 20000; us < end_us; us += 1000) {
+    uint16_t out[PERSEUS_CHANNELS];
+    traj_sample(*t, &c, us, out);
+    if (us >= last_seg_us) {
+      ASSERT_EQ(c.seg, PERSEUS_MAX_WAYPOINTS - 2);
+      ASSERT_EQ(c.ahead_step, 0) << "a look-ahead step for a segment past the end, at " << us;
+      ++in_last;
+    }
+  }
+  EXPECT_GT(in_last, 100u);
 }
