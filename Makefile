@@ -62,15 +62,17 @@ test: test-native test-asan m3 test-fuzz test-python check-deps
 sim: native
 	$(PY) host_tools/sim_run.py --build $(BUILD)
 
-# make bench [CAMPAIGN=N] [SOAK=N] [BENCH_ARGS=...]; bench-full is the 200-run
-# fault campaign and the 500-run soak on top (docs/performance.md)
+# make bench [CAMPAIGN=N] [SOAK=N] [FUZZ=S] [BENCH_ARGS=...]; bench-full is the
+# 200-run fault campaign, the 500-run soak and 120 s per fuzz target on top
+# (docs/performance.md). Exit status 1 on any FAIL; BENCH_ARGS=--strict: on any MISS too.
 CAMPAIGN ?= 20
 SOAK     ?= 0
+FUZZ     ?= 10
 bench: native
-	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) $(BENCH_ARGS)
+	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) --fuzz-seconds $(FUZZ) $(BENCH_ARGS)
 
 bench-full: native
-	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 $(BENCH_ARGS)
+	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 --fuzz-seconds 120 $(BENCH_ARGS)
 
 clean:
 	rm -rf build

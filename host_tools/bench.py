@@ -3,7 +3,7 @@
 
   bench.py [--build build/native] [--out bench_out] [--repeat 3]
            [--only rate,smooth,stop,upload,m3cpu,m3] [--bauds 57600,1000000,...]
-           [--no-fuzz] [--fuzz-seconds 120] [--campaign-runs 20] [--soak N]
+           [--no-fuzz] [--fuzz-seconds 10] [--campaign-runs 20] [--soak N]
            [--doc docs/performance.md] [--strict]
 
 Every figure is measured on the real firmware (perseus-native) against the
@@ -33,15 +33,17 @@ references are independent of the firmware under test:
           limit, or the 1 kHz asked where the bus carries more
   busread bytes per cycle and the bus limit of the periodic exchange with
           Sync Read and with Fast Sync Read, at 57 600, 1 M, 2 M and 3 M
-  fuzz    scripts/fuzz.sh SECONDS, if present (--no-fuzz skips it)
+  fuzz    scripts/fuzz.sh SECONDS, if present (--no-fuzz skips it): SECONDS per
+          target (default 10; six targets, so about a minute with the build)
   campaign  tests_hil_sim/campaign.py --runs N (--campaign-runs; 200 = the full campaign)
   soak    tests_hil_sim/campaign.py --soak N (--soak; 500 = the full soak)
 
 Verdicts: ok, MISS (a performance target missed), FAIL (the measurement did
 not run, read zero where zero cannot be a measurement, or a correctness
 check broke: an undetected fault, a campaign problem, an inconclusive run, a
-soak run that did not finish, a fuzz crash). Exit status: 1 on any FAIL (and
-with --strict on a MISS), 2 bad flags, else 0. The table's heading names the
+soak run that did not finish, a fuzz crash; a part that raised is a FAIL of
+its own). Exit status: 1 on any FAIL (and with --strict on any MISS), 2 bad
+flags, else 0; the closing line counts the ok, MISS and FAIL verdicts. The table's heading names the
 commit, the machine and the load; it is also written to OUT/table.md, and
 with --doc into docs/performance.md. docs/performance.md explains each figure,
 where each target comes from, and what limits it.
@@ -979,7 +981,9 @@ def main(argv=None):
     p.add_argument("--only", default=",".join(ALL_PARTS), help="comma list of: " + ",".join(ALL_PARTS))
     p.add_argument("--bauds", default=",".join(str(b) for b in DEFAULT_BAUDS), help="bauds of the rate figure")
     p.add_argument("--no-fuzz", action="store_true", help="skip scripts/fuzz.sh")
-    p.add_argument("--fuzz-seconds", type=int, default=120, help="seconds per fuzz target (default 120)")
+    p.add_argument("--fuzz-seconds", type=int, default=10,
+                   help="seconds per fuzz target (default 10: about a minute for the six targets; "
+                        "120 is the long run, about 12 minutes)")
     p.add_argument("--campaign-runs", type=int, default=20, help="fault campaign runs (0 skips it; default 20; "
                                                                     "the full campaign is 200)")
     p.add_argument("--soak", type=int, default=0, metavar="N", help="soak runs (default 0: none; the full soak is 500)")
@@ -1074,17 +1078,30 @@ def main(argv=None):
         write_doc(a.doc, table)
         log("table written into %s" % a.doc)
     print("bench: %.0f s in all; records and work files in %s" % (time.monotonic() - started, work))
-    # a measurement that did not run, read zero, or a correctness check that
-    # broke is a failure; a missed performance target only with --strict
     failed = [r for r in rows if r.verdict == "FAIL"]
-    missed = [r for r in rows if r.verdict == "MISS"]
     for r in failed:
         log("FAILED: %s: %s" % (r.figure, "-" if r.value is None else r.fmt % r.value))
-    if failures or failed:
-        return 1
-    if a.strict and missed:
-        return 1
-    return 0
+    rc = exit_status(rows, failures, a.strict)
+    print(closing_line(rows, failures, a.strict, rc))
+    return rc
+
+
+def verdict_counts(rows, failures):
+    """(ok, MISS, FAIL): rows by verdict, a part that raised counted as one FAIL."""
+    v = [r.verdict for r in rows]
+    return v.count("ok"), v.count("MISS"), v.count("FAIL") + len(failures)
+
+
+def exit_status(rows, failures, strict):
+    """1 on any FAIL (a row, or a part that raised), and with strict on any MISS; else 0."""
+    _, missed, failed = verdict_counts(rows, failures)
+    return 1 if failed or (strict and missed) else 0
+
+
+def closing_line(rows, failures, strict, rc):
+    ok, missed, failed = verdict_counts(rows, failures)
+    return "bench: %d ok, %d MISS, %d FAIL%s; exit %d" % (
+        ok, missed, failed, "" if strict or not missed else " (a MISS fails only with --strict)", rc)
 
 
 if __name__ == "__main__":

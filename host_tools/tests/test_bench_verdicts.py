@@ -66,7 +66,37 @@ def test_json_option_writes_the_rows_of_the_run(tmp_path):
     figures = [r["figure"] for r in data["rows"]]
     assert any("fast sync read" in f for f in figures), figures
     assert all(set(r) >= {"figure", "measured", "target", "ratio", "verdict"} for r in data["rows"])
-    assert rc in (0, 1)  # the dynamics rows may fail on a machine without mujoco; the JSON is written anyway
+    assert rc == 0  # busread's rows are figures without a target: nothing to fail or miss
+
+
+def run_busread(tmp_path, monkeypatch, capsys, fn, *flags):
+    """bench.main on --only busread with the part replaced by fn: (exit status, closing line)."""
+    monkeypatch.setattr(bench, "bench_bus_read", fn)
+    rc = bench.main(["--only", "busread", "--no-fuzz", "--campaign-runs", "0", "--out", str(tmp_path)] + list(flags))
+    lines = [l for l in capsys.readouterr().out.splitlines() if l.startswith("bench: ")]
+    return rc, lines[-1]
+
+
+def test_a_part_that_raises_fails_the_run(tmp_path, monkeypatch, capsys):
+    def broken():
+        raise RuntimeError("no bus")
+    rc, closing = run_busread(tmp_path, monkeypatch, capsys, broken)
+    assert rc == 1
+    assert closing.startswith("bench: 0 ok, 0 MISS, 1 FAIL") and closing.endswith("exit 1"), closing
+
+
+def test_a_fail_row_fails_the_run_and_a_miss_only_with_strict(tmp_path, monkeypatch, capsys):
+    fail = lambda: [bench.Row("faults not detected", 1, "", 0, "must", positive=False),
+                    bench.Row("share", 4.2, "%", 10.0, "max")]
+    rc, closing = run_busread(tmp_path, monkeypatch, capsys, fail)
+    assert (rc, closing) == (1, "bench: 1 ok, 0 MISS, 1 FAIL; exit 1")
+    miss = lambda: [bench.Row("share", 14.2, "%", 10.0, "max"), bench.Row("share", 4.2, "%", 10.0, "max")]
+    rc, closing = run_busread(tmp_path, monkeypatch, capsys, miss)
+    assert rc == 0 and closing.startswith("bench: 1 ok, 1 MISS, 0 FAIL") and closing.endswith("exit 0"), closing
+    rc, closing = run_busread(tmp_path, monkeypatch, capsys, miss, "--strict")
+    assert (rc, closing) == (1, "bench: 1 ok, 1 MISS, 0 FAIL; exit 1")
+    ok = lambda: [bench.Row("share", 4.2, "%", 10.0, "max")]
+    assert run_busread(tmp_path, monkeypatch, capsys, ok, "--strict") == (0, "bench: 1 ok, 0 MISS, 0 FAIL; exit 0")
 
 
 def test_bus_read_counts_the_ten_byte_feedback_block():
