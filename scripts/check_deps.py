@@ -13,8 +13,9 @@ Python side: every module imported by the tools and tests is the standard
 library, the project's own, or comes from a distribution named in
 requirements.txt.
 
-Then it proves it can fail: dropping the package that owns the M3 build's
-<atomic> from the list must be caught.
+Then it proves it can fail, on both sides: dropping the package that owns
+the M3 build's <atomic> from the list must be caught, and so must dropping
+numpy's distribution from requirements.txt.
 
     scripts/check_deps.py [--python PY] [--build DIR]
 """
@@ -250,8 +251,27 @@ def tracked_files():
     return out
 
 
-def python_problems(python):
-    files = [f for f in tracked_files() if f.endswith(".py")]
+def requirements(path=None):
+    """Distribution names requirements.txt lists, normalised (PEP 503)."""
+    req = set()
+    with open(path or os.path.join(TOP, "requirements.txt")) as fh:
+        for line in fh:
+            line = line.split("#")[0].strip()
+            if line:
+                req.add(norm_dist(re.split(r"[<>=!~\[; ]", line)[0]))
+    return req
+
+
+def norm_dist(name):
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def python_problems(python, files=None, req=None, top=TOP):
+    """Imports in files (default: the tracked .py files; paths under top) that
+    neither the standard library, the project, nor a distribution in req
+    (default: requirements.txt) provides."""
+    if files is None:
+        files = [f for f in tracked_files() if f.endswith(".py")]
     local = set()
     for f in files:
         parts = f.split("/")
@@ -259,7 +279,7 @@ def python_problems(python):
         local.update(parts[:-1])
     imports = {}
     for f in files:
-        with open(os.path.join(TOP, f), "rb") as fh:
+        with open(os.path.join(top, f), "rb") as fh:
             try:
                 tree = ast.parse(fh.read(), f)
             except SyntaxError as e:
@@ -284,13 +304,9 @@ def python_problems(python):
     info = json.loads(r.stdout)
     std = set(info["std"])
     dists = info["dist"]
-    norm = lambda s: re.sub(r"[-_.]+", "-", s).lower()
-    req = set()
-    with open(os.path.join(TOP, "requirements.txt")) as fh:
-        for line in fh:
-            line = line.split("#")[0].strip()
-            if line:
-                req.add(norm(re.split(r"[<>=!~\[; ]", line)[0]))
+    norm = norm_dist
+    if req is None:
+        req = requirements()
     problems = []
     for mod in sorted(imports):
         if mod in std or mod in local or mod == "__future__":
@@ -335,11 +351,17 @@ def main():
     if not any(atomic[0] in t for t in trial):
         fail("self-test: with %s dropped from the list, %s was not reported" % ("/".join(drop), atomic[0]))
 
+    # ... and on the Python side: without numpy's distribution, its imports are reported
+    req = requirements()
+    py_trial = python_problems(args.python, req=req - {"numpy"})
+    if "numpy" not in req or not any("imports 'numpy'" in t for t in py_trial):
+        fail("self-test: with numpy dropped from requirements.txt, no import of numpy was reported")
+
     pkgs = set()
     for s in owner.values():
         pkgs |= s
     print("check-deps: %d system files from %d Debian packages, all installed by scripts/ensure_deps.sh; "
-          "Python imports all in requirements.txt; self-test: dropping %s is caught"
+          "Python imports all in requirements.txt; self-test: dropping %s, and numpy from requirements.txt, is caught"
           % (len(all_paths), len(pkgs), "/".join(drop)))
 
 
