@@ -71,6 +71,18 @@ def test_fault_mid_run_is_reported_with_the_actuator_id(loop_rig, kind):  # noqa
              if i["instruction"] == "sync_write" and i["address"] == lu.GOAL_POSITION and i["t"] >= t_cmd]
     t_react = goals[-1]
     reads = [i for i in lu.periodic_reads(rec, t0=t_inj) if i["t"] < t_react]
+    # the count below is only a check if the reads are there to count (issue 25:
+    # periodic_reads returning nothing passed it): the run's reads before the
+    # injection at a quarter of the control rate at least, however loaded the host
+    before = [i for i in lu.periodic_reads(rec, t0=t_cmd) if i["t"] < t_inj]
+    expected = (t_inj - t_cmd) * r.control_hz
+    assert len(before) >= max(10, 0.25 * expected), "%d periodic reads in the %.2f s of the run before the " \
+        "injection (%.0f at %d Hz)" % (len(before), t_inj - t_cmd, expected, r.control_hz)
+    if kind != "overload":
+        # a lost or corrupt reply is a miss: the fault needs MAX_MISSED + 1 bad
+        # replies in a row, of which only the read in flight at the injection came before it
+        assert len(reads) >= MAX_MISSED, "the hold came %d reads after the injection of %s: before %d misses" % (
+            len(reads), kind, MAX_MISSED + 1)
     print("%s: hold write %.1f ms and %d control cycles after the injection, event here after %.1f ms" % (
         kind, (t_react - t_inj) * 1e3, len(reads), (t_event - t_inj) * 1e3))
     assert t_react > t_inj, "the run's goals stopped before the fault was injected"
