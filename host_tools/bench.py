@@ -339,6 +339,8 @@ def rate_once(binary, work, baud, window_s=3.0):
     traj = swing_trajectory(int((window_s + 3.0) * 1000))
     try:
         start_rig(r)
+        # the read the servos offer: Fast Sync Read from firmware 45 (e-manual)
+        fw_min = min(r.chain.actuator(i).read("firmware_version") for i in r.ids)
         link = r.link()
         link.upload("BENCH", ptrj_bytes(traj), timeout=30)
         link.command("run BENCH smooth", timeout=10)
@@ -375,8 +377,13 @@ def rate_once(binary, work, baud, window_s=3.0):
     rdt_us = 0.0    # return_delay_us = 0 on the card (the firmware writes it to every actuator)
     per_cycle_bits = 10.0 * (b_out + b_in) / n
     replies_per_cycle = sum(1 for x in reps if lo <= float(x["t_wire"]) < hi) / float(n)
-    limit_hz = 1.0 / (per_cycle_bits / baud + replies_per_cycle * rdt_us * 1e-6)
-    return {"baud": baud, "rate_hz": rate_hz, "achieved_hz": n / (hi - lo), "median_hz": median_hz,
+    # the target's bus limit from the packet layouts and the servo count, for the
+    # read the chain's servos offer (Fast Sync Read from firmware 45): not from
+    # the bytes the firmware sent; those give the wire figure beside it
+    read = "fast" if fw_min >= 45 else "sync"
+    limit_hz = bus_limit_hz(baud, read, servos=len(r.ids), rdt_us=rdt_us)
+    wire_hz = 1.0 / (per_cycle_bits / baud + replies_per_cycle * rdt_us * 1e-6)
+    return {"read": read, "wire_limit_hz": wire_hz,"baud": baud, "rate_hz": rate_hz, "achieved_hz": n / (hi - lo), "median_hz": median_hz,
             "fw_exchange_hz": d_exch / (t1 - t0), "cycles_hz": d_cyc / (t1 - t0), "busy": d_busy,
             "bytes_out": b_out / float(n), "bytes_in": b_in / float(n), "writes_per_cycle": writes / float(n),
             "late_us": 1e6 * statistics.median(late) if late else 0.0,
@@ -397,9 +404,11 @@ def bench_rate(binary, work, bauds, repeat):
         ach, lim, typ = med("achieved_hz"), med("limit_hz"), med("median_hz")
         fw = runs[0]["rate_hz"]
         label = "%g M" % (baud / 1e6) if baud >= 1000000 else "%d" % baud
-        note = "firmware rate %d Hz (%.0f %% of the limit); median cycle %.0f Hz; %.0f+%.0f B/cycle, " \
+        note = "firmware rate %d Hz (%.0f %% of the limit); median cycle %.0f Hz; bus limit from the %s " \
+               "packet layouts; %.0f+%.0f B/cycle on the wire (%.0f Hz at those bytes), " \
                "%.2f goal writes/cycle, %d busy cycles, emulator replies %.0f us late (median)" % (
-                   fw, 100.0 * fw / lim, typ, med("bytes_out"), med("bytes_in"), med("writes_per_cycle"),
+                   fw, 100.0 * fw / lim, typ, "Fast Sync Read" if runs[0]["read"] == "fast" else "Sync Read",
+                   med("bytes_out"), med("bytes_in"), med("wire_limit_hz"), med("writes_per_cycle"),
                    int(med("busy")), med("late_us"))
         rows.append(Row("exchange rate @ %s baud (Python rig, host timing)" % label, ach, "Hz", lim, "min" if baud == 1000000 else "info",
                         note, "%.0f"))
@@ -826,26 +835,52 @@ def bench_m3(work):
                 "%.1f")]
 
 
-def bench_bus_read(bauds=(57600, 1000000, 2000000, 3000000), rdt_us=0, servos=4, goal=4, feedback=10):
-    """The periodic exchange's bytes and bus limit with Sync Read and with Fast
-    Sync Read, from the packet layouts (the same sums as Chain::exchange_*,
-    checked against the fake bus in tests_native/test_chain/test_chain_budget).
-    Out: Sync Write of the goals (10 + 4 + n * (1 + goal)) and the read request
-    (10 + 4 + n), the same for both reads. In: the feedback block (current,
-    velocity, position: 10 B at 126), as n status packets of 11 + feedback, or
-    one Fast Sync Read packet of 8 + n * (feedback + 4). RDT rdt_us each."""
+# The bus limit of the periodic exchange, from the Protocol 2.0 packet layouts
+# (e-manual; /work/shared/spec/dynamixel-xh430.md "Packets") and the servo count
+# alone, never from the bytes the firmware put on the wire:
+#   instruction  FF FF FD 00 | ID | LEN(2) | INST | params | CRC(2)   10 + params
+#   status       FF FF FD 00 | ID | LEN(2) | 0x55 | ERR | params | CRC(2)   11 + params
+#   Sync Write   params ADDR(2) LEN(2), then per servo ID + data
+#   Sync Read    params ADDR(2) LEN(2) ID x n; n status packets of the block
+#   Fast Sync Read  the same request; one status packet whose header (8 bytes:
+#                FF FF FD 00 FE LEN(2) 0x55) is followed per servo by ERR ID data CRC(2)
+# Byte stuffing is left out (FF FF FD inside a packet: rare, and never in a goal of 0..4095).
+GOAL_BYTES = 4          # Goal Position (116, 4 bytes)
+FEEDBACK_BYTES = 10     # Present Current (126, 2), Velocity (128, 4), Position (132, 4): one block
+BUS_SERVOS = 4          # R0, R1, R2 and the gripper
+
+
+def exchange_bytes(read, servos=BUS_SERVOS, goal=GOAL_BYTES, feedback=FEEDBACK_BYTES):
+    """(out, in) bytes of one periodic exchange: the Sync Write of the goals and
+    the read request out; the replies in. read: 'sync' or 'fast'."""
+    if read not in ("sync", "fast"):
+        raise ValueError("read must be 'sync' or 'fast', got %r" % (read,))
     out = (10 + 4 + servos * (1 + goal)) + (10 + 4 + servos)
-    reads = (("sync read", servos * (11 + feedback)), ("fast sync read", 8 + servos * (feedback + 4)))
+    inb = servos * (11 + feedback) if read == "sync" else 8 + servos * (4 + feedback)
+    return out, inb
+
+
+def bus_limit_hz(baud, read, servos=BUS_SERVOS, rdt_us=0.0, goal=GOAL_BYTES, feedback=FEEDBACK_BYTES):
+    """Exchanges per second the bus carries at most: 10 bit times a byte, each
+    reply (or Fast Sync Read section) after the Return Delay Time rdt_us."""
+    out, inb = exchange_bytes(read, servos, goal, feedback)
+    return 1.0 / ((out + inb) * 10.0 / baud + servos * rdt_us * 1e-6)
+
+
+def bench_bus_read(bauds=(57600, 1000000, 2000000, 3000000), rdt_us=0, servos=BUS_SERVOS, goal=GOAL_BYTES,
+                   feedback=FEEDBACK_BYTES):
+    """The periodic exchange's bytes and bus limit with Sync Read and with Fast
+    Sync Read, from the packet layouts (exchange_bytes; the same sums as
+    Chain::exchange_*, checked against the fake bus in
+    tests_native/test_chain/test_chain_budget). RDT rdt_us each."""
     rows = []
-    for name, inb in reads:
+    for read, name in (("sync", "sync read"), ("fast", "fast sync read")):
+        out, inb = exchange_bytes(read, servos, goal, feedback)
         rows.append(Row("exchange bytes/cycle, %s" % name, out + inb, "B", None, "info",
                         "%d out + %d in, %d servos x %d B of feedback" % (out, inb, servos, feedback), "%d"))
     for baud in bauds:
         label = "%g M" % (baud / 1e6) if baud >= 1000000 else str(baud)
-        limits = []
-        for name, inb in reads:
-            t_us = (out + inb) * 10 * 1e6 / baud + servos * rdt_us
-            limits.append(1e6 / t_us)
+        limits = [bus_limit_hz(baud, read, servos, rdt_us, goal, feedback) for read in ("sync", "fast")]
         rows.append(Row("bus limit @ %s baud, sync read" % label, limits[0], "Hz", None, "info",
                         "wire time only, RDT %d us" % rdt_us, "%.0f"))
         rows.append(Row("bus limit @ %s baud, fast sync read" % label, limits[1], "Hz", limits[0], "info",

@@ -149,8 +149,12 @@ def _periodic(ins):
     return [i for i in ins if i["instruction"] in ("sync_read", "fast_sync_read") and i["address"] == FEEDBACK_FIRST]
 
 
-def analyse(chain, t0, t1, baud, rdt_us=0.0):
-    """The exchanges in [t0, t1] of simulated time from the chain's record."""
+def analyse(chain, t0, t1, baud, rdt_us=0.0, read="fast", servos=4):
+    """The exchanges in [t0, t1] of simulated time from the chain's record.
+    limit_hz: the bus limit of this read from the Protocol 2.0 packet layouts
+    and the servo count (bench.bus_limit_hz), independent of what the
+    firmware sent; wire_limit_hz: the same from the bytes the record shows."""
+    import bench  # host_tools/bench.py (imported here: bench imports this module)
     ins = list(chain.record.instructions)
     reps = [r for r in chain.record.replies if r["fate"] == "sent"]
     reads = [i for i in _periodic(ins) if t0 <= i["t_wire"] <= t1]
@@ -179,7 +183,8 @@ def analyse(chain, t0, t1, baud, rdt_us=0.0):
     return {
         # the record's times are floats of simulated seconds exact to the ns:
         # 1000.0 Hz must not read as 999.9999
-        "reads": n + 1, "achieved_hz": round(n / (hi - lo), 3), "limit_hz": 1.0 / per_cycle_s,
+        "reads": n + 1, "achieved_hz": round(n / (hi - lo), 3),
+        "limit_hz": bench.bus_limit_hz(baud, read, servos=servos, rdt_us=rdt_us), "wire_limit_hz": 1.0 / per_cycle_s,
         "gaps_s": [b["t_wire"] - a["t_wire"] for a, b in zip(reads, reads[1:])],
         "bytes_out": b_out / float(n), "bytes_in": b_in / float(n), "replies_per_cycle": replies / float(n),
         "writes_per_cycle": len(writes) / float(n), "exchange_s": spans,
@@ -229,7 +234,7 @@ def measure(workdir, baud=1000000, read="fast", window_s=1.0, settle_s=0.2, cont
                     fields.setdefault(k, v)
         link.command("stop", timeout=20)
         link.close()
-        res = analyse(r.chain, t0, t1, baud)
+        res = analyse(r.chain, t0, t1, baud, read=read, servos=len(r.ids))
         res.update({"baud": baud, "read": read, "rate_hz": int(fields.get("rate_hz", 0)), "status": line0,
                     "busy_cycles": int(fields.get("busy_cycles", 0)), "wall_s": time.monotonic() - wall0,
                     "sim_s": r.sim_now() - r.start_us * 1e-6, "cycle_us": r.cycle_us, "pre_us": r.pre_us, "latency_us": r.latency_us,
@@ -277,7 +282,9 @@ def bench_simrate(work, Row, bauds=(1000000, 3000000), reads=("sync", "fast"), w
     rate each baud and read kind achieves on the simulated-clock rig against
     its target, 0.9 x the bus limit or the rate asked (1 kHz) where the bus
     carries more. The bus limit is the wire time alone (bytes x 10 / baud,
-    RDT 0), as in the busread rows; the ratio is achieved / bus limit."""
+    RDT 0) of the packet layouts and the servo count (bench.bus_limit_hz), as
+    in the busread rows, not of the bytes the firmware sent; the ratio is
+    achieved / bus limit."""
     rows = []
     for baud in bauds:
         for read in reads:
@@ -287,11 +294,12 @@ def bench_simrate(work, Row, bauds=(1000000, 3000000), reads=("sync", "fast"), w
             target = min(0.9 * lim, float(control_hz))
             spans = sorted(res["exchange_s"])
             label = "%g M" % (baud / 1e6) if baud >= 1000000 else "%d" % baud
-            note = ("simulated clock; target %s; bus limit %.0f Hz, ratio %.3f of it; firmware rate %d Hz, "
+            note = ("simulated clock; target %s; bus limit %.0f Hz (packet layouts; %.0f Hz at the bytes on the wire), "
+                    "ratio %.3f of it; firmware rate %d Hz, "
                     "%d busy cycles; %.0f+%.0f B/cycle, exchange %.1f us (wire + 4 x %.0f us servo latency), "
                     "cycle CPU %d us, %d of it before the first byte, turnaround %d ns; %.1f s simulated in %.0f s" % (
                         "0.9 x bus limit" if target < control_hz else "the %d Hz asked (the bus carries more)"
-                        % control_hz, lim, res["achieved_hz"] / lim, res["rate_hz"], res["busy_cycles"],
+                        % control_hz, lim, res["wire_limit_hz"], res["achieved_hz"] / lim, res["rate_hz"], res["busy_cycles"],
                         res["bytes_out"], res["bytes_in"], 1e6 * spans[len(spans) // 2] if spans else 0,
                         res["latency_us"], res["cycle_us"], res["pre_us"], res["turnaround_ns"], res["sim_s"], res["wall_s"]))
             kind = "Sync Read" if read == "sync" else "Fast Sync Read"

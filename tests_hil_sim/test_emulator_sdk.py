@@ -485,6 +485,10 @@ def test_velocity_based_trapezoid_arrives_when_predicted(chain4):
     assert status & 0x01 and (status >> 4) == 3                # in position, trapezoid
     # the time series saw it too, with a monotonic time base
     s = chain.record.samples_for(1)
+    # one sample per instruction heard: the move's writes and the five reads
+    # above at least, from before the start to after the end (else the order
+    # check below holds for an empty or one-sample series)
+    assert len(s) >= 6 and s[0].t <= t0 and s[-1].t >= t0 + t_total, (len(s), s[:1], s[-1:])
     assert all(b.t >= a.t for a, b in zip(s, s[1:]))
     assert s[-1].present == 2048 + dist
 

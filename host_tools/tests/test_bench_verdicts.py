@@ -109,3 +109,19 @@ def test_bus_read_counts_the_ten_byte_feedback_block():
     assert rows["exchange bytes/cycle, fast sync read"] == 52 + 64
     assert round(rows["bus limit @ 1 M baud, sync read"]) == round(1e6 / (136 * 10))
     assert round(rows["bus limit @ 1 M baud, fast sync read"]) == round(1e6 / (116 * 10))
+
+
+def test_bus_limit_comes_from_the_packet_layouts_and_the_servo_count():
+    # the spec's own example (dynamixel-xh430.md, "Bus budget"): a Sync Write of
+    # four 4-byte goals (34 B), the Sync Read request (18 B) and four 15-byte
+    # status packets of the 4-byte position: 112 bytes, about 890 Hz at 1 Mbps
+    assert bench.exchange_bytes("sync", servos=4, goal=4, feedback=4) == (34 + 18, 4 * 15)
+    assert 890 <= bench.bus_limit_hz(1000000, "sync", feedback=4) < 895
+    # the chain's 10-byte block; Fast Sync Read: 8-byte header + 4 sections of ERR ID data CRC
+    assert bench.exchange_bytes("sync") == (52, 84) and bench.exchange_bytes("fast") == (52, 64)
+    # one servo fewer: 5 + 1 bytes less out, one status packet (21 B) or section (14 B) less in
+    assert bench.exchange_bytes("sync", servos=3) == (46, 63) and bench.exchange_bytes("fast", servos=3) == (46, 50)
+    # Return Delay Time: each reply waits it (2 us x 250 = 500 us, the factory value)
+    assert abs(1.0 / bench.bus_limit_hz(57600, "fast", rdt_us=500) - (116 * 10 / 57600.0 + 4 * 500e-6)) < 1e-12
+    with pytest.raises(ValueError):
+        bench.exchange_bytes("bulk")
