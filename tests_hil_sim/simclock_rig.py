@@ -54,6 +54,30 @@ def swing(duration_ms, name="SIMRATE"):
     return bench.swing_trajectory(duration_ms, name=name)
 
 
+class TriggeredSimChain(SimChain):
+    """SimChain that applies an action (a fault, say) when a condition on its
+    record first holds, checked before each transmission: the simulated time
+    of the action is set by the wire, never by when the host got to it, so a
+    run with a fault injected this way goes the same way every time."""
+
+    def __init__(self, *a, **kw):
+        super(TriggeredSimChain, self).__init__(*a, **kw)
+        self.triggers = []
+
+    def when(self, condition, action):
+        """action(chain) before the first transmission at which condition(chain, start_s) holds."""
+        with self.lock:
+            self.triggers.append((condition, action))
+
+    def transmit(self, start_s, baud, data):
+        with self.lock:
+            for t in list(self.triggers):
+                if t[0](self, start_s):
+                    self.triggers.remove(t)
+                    t[1](self)
+        return super(TriggeredSimChain, self).transmit(start_s, baud, data)
+
+
 class SimRig(object):
     """SimChain in this process, perseus-native --sim-bus as a subprocess."""
 
@@ -77,7 +101,7 @@ class SimRig(object):
 
     def start(self, timeout=30.0):
         os.makedirs(self.card, exist_ok=True)
-        self.chain = SimChain(start_s=self.start_us * 1e-6, servo_latency_s=self.latency_us * 1e-6,
+        self.chain = TriggeredSimChain(start_s=self.start_us * 1e-6, servo_latency_s=self.latency_us * 1e-6,
                               ids=self.ids, baud=self.baud, positions=rig.DEFAULT_POSITIONS)
         if self.read == "sync":
             self.chain.set_firmware(self.ids[0], OLD_FIRMWARE)

@@ -16,6 +16,7 @@ the seed and the campaign's description.
 """
 
 import os
+import re
 
 import pytest
 
@@ -116,23 +117,48 @@ def test_regression_late_replies_stop_the_arm_safely(late_replies):
                                                              or "stale" in o.end), o.end
 
 
-F1_REASON = ("finding F1 (docs/robustness.md, Fault campaign): an actuator whose replies come later than the "
-             "reply time-out is reported as 'no reply' of another actuator (usually R0, id 1), or not at all")
+# Whether the late actuator is named must not depend on host timing: the same
+# two faults on the simulated-clock rig (simclock_rig.py), where the firmware's
+# clock and the emulator's replies move with the wire model only, injected at
+# the 50th goal write of the run, with Sync Read and with Fast Sync Read. Both
+# seeds' faults (id 2 44 ms, id 3 42 ms)
+# used to be non-strict xfails on the real-time rig (finding F1: the late
+# packet taken as the next transaction's reply, R0 blamed), passing whatever
+# happened.
+# With Sync Read (one status packet each, in turn) the late packet meets a later
+# transaction: the F1 mechanism itself; with Fast Sync Read it delays the combined packet.
+LATE_REPLY_FAULTS = [(2, 44, "sync"), (3, 42, "sync"), (2, 44, "fast"), (3, 42, "fast")]
 
 
-@pytest.mark.parametrize("index", [
-    # id 2, 44 ms: named right in some runs and not in others (host timing decides
-    # whether the late packet meets R0's slot): an xfail that cannot be strict,
-    # since a strict one would fail whenever the timing happens to be kind
-    pytest.param(0, marks=pytest.mark.xfail(reason=F1_REASON + "; timing-dependent for this seed",
-                                            strict=False)),
-    # id 3, 42 ms: the emulator's wire model holds R0's next reply behind the late
-    # one, so from the bus R0 usually really is silent. Not strict either: in the
-    # clean-clone run under two CPU-bound jobs it was named right once (XPASS),
-    # because the same host timing that decides seed 0 decides it too.
-    pytest.param(1, marks=pytest.mark.xfail(reason=F1_REASON + "; timing-dependent for this seed",
-                                            strict=False)),
-])
-def test_regression_late_replies_name_the_slow_actuator(late_replies, index):
-    o = late_replies.outcomes[index]
-    assert o.detected, "late replies of id %d reported as: %s" % (o.params["id"], o.end)
+@pytest.mark.parametrize("dxl_id,ms,read", LATE_REPLY_FAULTS,
+                         ids=["id2-44ms-sync", "id3-42ms-sync", "id2-44ms-fast", "id3-42ms-fast"])
+def test_regression_late_replies_name_the_slow_actuator(tmp_path, dxl_id, ms, read):
+    import time
+    import simclock_rig as sr
+    from perseus import trajectory as trj
+    r = sr.SimRig(str(tmp_path / "sim"), control_hz=100, read=read, binary=_binary())
+    try:
+        r.start()
+        link = r.link()
+        link.upload("LATE", trj.write_ptrj(sr.swing(3000, name="LATE")).encode(), timeout=60)
+        n0 = len(r.chain.record.instructions)
+
+        def goal_writes(chain, _t):
+            return sum(1 for i in chain.record.instructions[n0:] if i["instruction"] == "sync_write"
+                       and i["address"] == sr.GOAL_POSITION) >= 50
+        r.chain.when(goal_writes, lambda chain: chain.set_latency(dxl_id, ms / 1000.0))
+        assert link.command("run LATE smooth", timeout=20).ok
+        end, deadline = None, time.monotonic() + 120
+        while end is None and time.monotonic() < deadline:
+            ev = link.read_event(timeout=1.0)
+            if ev is not None and ev.kind == "*" and re.match(r"run (finished|stopped|failed)", ev.text):
+                end = ev.text
+        link.close()
+    finally:
+        r.stop()
+    injected = [e for e in r.chain.record.events if e["kind"] == "fault" and e["id"] == dxl_id]
+    assert injected, "the latency was never injected (fewer than 50 goal writes?)"
+    assert end is not None and end.startswith("run failed"), end
+    f = campaign.fields(end)
+    assert f.get("id") == str(dxl_id) and f.get("channel") == "R%d" % (dxl_id - 1), (
+        "replies of id %d %d ms late reported as: %s" % (dxl_id, ms, end))
