@@ -435,6 +435,107 @@ def build_hook(out=None):
 FIELDS = ("instr", "lo", "hi", "sim", "taken", "code_miss", "flash_reads", "data_miss")
 
 
+def cycle_bounds(d):
+    """(low, buffer model, high) cycles of a stretch of execution from its
+    counts d (FIELDS: m3hook.c's sums, branch refills and wait states not in
+    them). Per taken branch the Cortex-M3 TRM's pipeline refill P: 1 (low),
+    2 (buffer model), 3 (high); the high bound adds the FWS wait states of
+    the target's flash line to each taken branch and to each data read from
+    flash, the buffer model only to those that miss the buffers."""
+    lo = d["lo"] + d["taken"] * 1
+    sim = d["sim"] + d["taken"] * 2 + (d["code_miss"] + d["data_miss"]) * FWS
+    hi = d["hi"] + d["taken"] * (3 + FWS) + d["flash_reads"] * FWS
+    return lo, sim, hi
+
+
+class Counting(object):
+    """m3hook.c's counting hooks on a unicorn instance: the cost tables of the
+    image's instructions (instr_cost, load_address), the block and code hooks
+    (count=False: none), the accumulator acc (m3_acc) and the profile."""
+
+    def __init__(self, mu, img, hook_so, count=True):
+        import ctypes
+        import unicorn as uc
+        from unicorn import arm_const as arm
+        from unicorn.unicorn_py3 import unicorn as ucpy
+        # the cost tables, one entry per halfword of flash
+        n = FLASH_SIZE // 2
+        tabs = [(ctypes.c_uint8 * n)() for _ in range(5)]
+        t_len, t_lo_n, t_lo_m, t_hi, t_mem = tabs
+        t_ld, t_ld_imm = (ctypes.c_uint32 * n)(), (ctypes.c_int32 * n)()
+        for a, (mn, ops, ln) in img.code.items():
+            if not FLASH_BASE <= a < FLASH_BASE + FLASH_SIZE:
+                continue
+            i = (a - FLASH_BASE) >> 1
+            t_len[i] = ln
+            t_lo_n[i], t_hi[i] = instr_cost(mn, ops, False)
+            t_lo_m[i] = instr_cost(mn, ops, True)[0]
+            t_mem[i] = 1 if is_mem(mn) else 0
+            ld = load_address(a, mn, ops)
+            if ld:
+                t_ld[i], t_ld_imm[i] = pack_load(ld)
+        self.prof = (ctypes.c_uint64 * n)()
+        self._tabs = tabs + [t_ld, t_ld_imm]   # kept alive: m3hook.c reads them
+        lib = ctypes.CDLL(hook_so)
+        self.lib = lib
+        lib.m3_acc_ptr.restype = ctypes.c_void_p
+        lib.m3_setup.argtypes = [ctypes.c_uint32, ctypes.c_uint32] + [ctypes.c_void_p] * 6 + [ctypes.c_uint32]
+        lib.m3_setup(FLASH_BASE, FLASH_SIZE, *([ctypes.addressof(t) for t in tabs] + [ctypes.addressof(self.prof)]
+                                               + [FLASH_ACCESS]))
+        self.acc = _Acc.make().from_address(lib.m3_acc_ptr())
+        reg_ids = (ctypes.c_int32 * 17)(*([getattr(arm, "UC_ARM_REG_R%d" % r) for r in range(16)]
+                                          + [arm.UC_ARM_REG_XPSR]))
+        self._reg_ids = reg_ids
+        lib.m3_setup_loads.argtypes = [ctypes.c_void_p] * 4
+        lib.m3_setup_loads(ctypes.cast(ucpy.uclib.uc_reg_read, ctypes.c_void_p), ctypes.addressof(reg_ids),
+                           ctypes.addressof(t_ld), ctypes.addressof(t_ld_imm))
+        self._hooks = []
+        # no UC_HOOK_MEM_READ: unicorn 2.1's memory hooks break Thumb IT blocks (see load_address)
+        hooks = [(uc.UC_HOOK_BLOCK, lib.m3_on_block, 1, 0),
+                 (uc.UC_HOOK_CODE, lib.m3_on_code, FLASH_BASE, FLASH_BASE + FLASH_SIZE - 1)] if count else []
+        for kind, fn, begin, end in hooks:
+            h = ctypes.c_size_t()
+            err = ucpy.uclib.uc_hook_add(mu._uch, ctypes.byref(h), kind, ctypes.cast(fn, ctypes.c_void_p),
+                                         None, ctypes.c_uint64(begin), ctypes.c_uint64(end))
+            if err != 0:
+                raise M3Error("uc_hook_add(%d) failed: %d" % (kind, err))
+            self._hooks.append(h)
+
+    def snap(self):
+        return [getattr(self.acc, f) for f in FIELDS]
+
+
+def count_stretch(elf, start, end, regs=None, hook_so=None):
+    """Runs the image from symbol start until the address of symbol end, counting
+    as a measured call is counted: {FIELDS..., "lo", "sim", "hi"} with the bounds
+    of cycle_bounds (the cost model on a known instruction sequence: its test)."""
+    import unicorn as uc
+    from unicorn import arm_const as arm
+    img = Image(elf)
+    mu = uc.Uc(uc.UC_ARCH_ARM, uc.UC_MODE_THUMB | uc.UC_MODE_MCLASS)
+    try:
+        mu.ctl_set_cpu_model(arm.UC_CPU_ARM_CORTEX_M3)
+    except (AttributeError, uc.UcError):
+        pass
+    mu.mem_map(FLASH_BASE, FLASH_SIZE, uc.UC_PROT_READ | uc.UC_PROT_EXEC)
+    mu.mem_map(RAM_BASE, RAM_SIZE, uc.UC_PROT_ALL)
+    for addr, data in img.segments:
+        mu.mem_write(addr, data)
+    mu.reg_write(arm.UC_ARM_REG_SP, RAM_BASE + RAM_SIZE)
+    for r, v in (regs or {}).items():
+        mu.reg_write(getattr(arm, "UC_ARM_REG_" + r.upper()), v)
+    c = Counting(mu, img, hook_so or build_hook(os.path.dirname(elf)))
+    a0, a1 = img.addr(start) & ~1, img.addr(end) & ~1
+    c.acc.end = a0          # entering the stretch is not a taken branch
+    c.acc.cur_line = a0 >> 4
+    c.acc.on = 1
+    mu.emu_start(a0 | 1, a1)
+    c.acc.on = 0
+    d = dict(zip(FIELDS, c.snap()))
+    d["lo"], d["sim"], d["hi"] = cycle_bounds(d)
+    return d
+
+
 class Bench(object):
     """The benchmark image under unicorn, driven through its console."""
 
@@ -459,7 +560,6 @@ class Bench(object):
     # mapping, loading, hooks
     def _setup(self, hook_so, count):
         """count=False: only the marker, no counting hooks (to check they change nothing the firmware does)."""
-        import ctypes
         uc, arm = self.uc_mod, self.arm
         mu = uc.Uc(uc.UC_ARCH_ARM, uc.UC_MODE_THUMB | uc.UC_MODE_MCLASS)
         try:
@@ -486,49 +586,8 @@ class Bench(object):
         self.pc0 = self._r32_addr(FLASH_BASE + 4)
         mu.reg_write(arm.UC_ARM_REG_SP, self._r32_addr(FLASH_BASE))
 
-        # the cost tables, one entry per halfword of flash
-        n = FLASH_SIZE // 2
-        tabs = [(ctypes.c_uint8 * n)() for _ in range(5)]
-        t_len, t_lo_n, t_lo_m, t_hi, t_mem = tabs
-        t_ld, t_ld_imm = (ctypes.c_uint32 * n)(), (ctypes.c_int32 * n)()
-        for a, (mn, ops, ln) in self.img.code.items():
-            if not FLASH_BASE <= a < FLASH_BASE + FLASH_SIZE:
-                continue
-            i = (a - FLASH_BASE) >> 1
-            t_len[i] = ln
-            t_lo_n[i], t_hi[i] = instr_cost(mn, ops, False)
-            t_lo_m[i] = instr_cost(mn, ops, True)[0]
-            t_mem[i] = 1 if is_mem(mn) else 0
-            ld = load_address(a, mn, ops)
-            if ld:
-                t_ld[i], t_ld_imm[i] = pack_load(ld)
-        self._prof = (ctypes.c_uint64 * n)()
-        self._tabs = tabs + [t_ld, t_ld_imm]
-        lib = ctypes.CDLL(hook_so)
-        self._lib = lib
-        lib.m3_acc_ptr.restype = ctypes.c_void_p
-        lib.m3_setup.argtypes = [ctypes.c_uint32, ctypes.c_uint32] + [ctypes.c_void_p] * 6 + [ctypes.c_uint32]
-        lib.m3_setup(FLASH_BASE, FLASH_SIZE, *([ctypes.addressof(t) for t in tabs] + [ctypes.addressof(self._prof)]
-                                               + [FLASH_ACCESS]))
-        self.acc = _Acc.make().from_address(lib.m3_acc_ptr())
-        from unicorn.unicorn_py3 import unicorn as ucpy
-        reg_ids = (ctypes.c_int32 * 17)(*([getattr(arm, "UC_ARM_REG_R%d" % r) for r in range(16)]
-                                          + [arm.UC_ARM_REG_XPSR]))
-        self._reg_ids = reg_ids
-        lib.m3_setup_loads.argtypes = [ctypes.c_void_p] * 4
-        lib.m3_setup_loads(ctypes.cast(ucpy.uclib.uc_reg_read, ctypes.c_void_p), ctypes.addressof(reg_ids),
-                           ctypes.addressof(t_ld), ctypes.addressof(t_ld_imm))
-        self._hooks = []
-        # no UC_HOOK_MEM_READ: unicorn 2.1's memory hooks break Thumb IT blocks (see load_address)
-        hooks = [(uc.UC_HOOK_BLOCK, lib.m3_on_block, 1, 0),
-                 (uc.UC_HOOK_CODE, lib.m3_on_code, FLASH_BASE, FLASH_BASE + FLASH_SIZE - 1)] if count else []
-        for kind, fn, begin, end in hooks:
-            h = ctypes.c_size_t()
-            err = ucpy.uclib.uc_hook_add(mu._uch, ctypes.byref(h), kind, ctypes.cast(fn, ctypes.c_void_p),
-                                         None, ctypes.c_uint64(begin), ctypes.c_uint64(end))
-            if err != 0:
-                raise M3Error("uc_hook_add(%d) failed: %d" % (kind, err))
-            self._hooks.append(h)
+        self._counting = Counting(mu, self.img, hook_so, count)
+        self.acc, self._prof = self._counting.acc, self._counting.prof
         mark = self.img.addr("bench_mark") & ~1
         mu.hook_add(uc.UC_HOOK_CODE, self._on_mark, begin=mark, end=mark)
         self._begin = None
@@ -544,7 +603,7 @@ class Bench(object):
         return int.from_bytes(bytes(self.mu.mem_read(a, 4)), "little")
 
     def _snap(self):
-        return [getattr(self.acc, f) for f in FIELDS]
+        return self._counting.snap()
 
     # stack painting
     def _dirty_below(self, sp):
@@ -577,9 +636,7 @@ class Bench(object):
         a0, sp_begin = self._begin
         self._begin = None
         d = dict(zip(FIELDS, [x - y for x, y in zip(self._snap(), a0)]))
-        lo = d["lo"] + d["taken"] * 1
-        sim = d["sim"] + d["taken"] * 2 + (d["code_miss"] + d["data_miss"]) * FWS
-        hi = d["hi"] + d["taken"] * (3 + FWS) + d["flash_reads"] * FWS
+        lo, sim, hi = cycle_bounds(d)
         depth = sp_begin - self._dirty_below(sp_begin)
         idx = self._counts[kind]
         self._counts[kind] += 1

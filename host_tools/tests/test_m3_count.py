@@ -45,6 +45,89 @@ def test_cost_model_reads_thumb2_mnemonics():
     assert cost("adds", "r0, #1", False) == (1, 1)
 
 
+# Instruction sequences whose cycles are known from the facts the cost model
+# rests on: the Cortex-M3 TRM's instruction timings (ADD 1, LDR 2, UDIV 2..12,
+# a taken branch 1 + P with the pipeline refill P = 1..3, a not-taken one 1)
+# and the SAM3X8E's flash at 84 MHz (4 wait states, FWS = 4: a 128-bit line
+# every 5 cycles, and a fetch from a new line or a data read waits 4 cycles).
+SEQUENCES = """
+    .syntax unified
+    .cpu cortex-m3
+    .thumb
+    .text
+    .global wide_begin, wide_end, narrow_begin, narrow_end, loop_begin, loop_end
+    .global lit_begin, lit_end, div_begin, div_end
+    .balign 16
+wide_begin:                 @ 8 x 4 bytes: two flash lines
+    .rept 8
+    add.w r0, r0, #1
+    .endr
+wide_end:
+    nop
+    .balign 16
+narrow_begin:               @ 16 x 2 bytes: the same two lines
+    .rept 16
+    adds r0, #1
+    .endr
+narrow_end:
+    nop
+    .balign 16
+loop_begin:                 @ 4 passes: the branch taken 3 times
+    movs r0, #4
+1:  subs r0, #1
+    bne 1b
+loop_end:
+    nop
+    .balign 16
+lit_begin:                  @ a literal load: one data read from flash
+    ldr r1, =0x12345678
+    adds r0, #1
+    adds r0, #1
+    adds r0, #1
+lit_end:
+    nop
+    .ltorg
+    .balign 16
+div_begin:                  @ 4 x udiv.w: one line
+    .rept 4
+    udiv r0, r1, r2
+    .endr
+div_end:
+    nop
+"""
+
+
+@pytest.fixture(scope="module")
+def sequences(tmp_path_factory):
+    import subprocess
+    d = tmp_path_factory.mktemp("m3seq")
+    (d / "s.S").write_text(SEQUENCES)
+    subprocess.run(["arm-none-eabi-as", "-mcpu=cortex-m3", "-mthumb", "-o", str(d / "s.o"), str(d / "s.S")],
+                   check=True)
+    subprocess.run(["arm-none-eabi-ld", "-Ttext=0x%x" % m3emu.FLASH_BASE, "-e", "wide_begin", "-o",
+                    str(d / "s.elf"), str(d / "s.o")], check=True)
+    return str(d / "s.elf")
+
+
+def test_cost_model_gives_the_known_cycles_of_instruction_sequences(sequences):
+    def run(name, **regs):
+        d = m3emu.count_stretch(sequences, name + "_begin", name + "_end", regs=regs)
+        return d["instr"], d["lo"], d["hi"], d["taken"], d["flash_reads"]
+    assert (m3emu.FWS, m3emu.FLASH_LINE, m3emu.FLASH_ACCESS) == (4, 16, 5)
+    # 8 ADD.W, 1 cycle each: low 8; the two lines take 2 x 5 cycles to arrive: high 10
+    assert run("wide") == (8, 8, 10, 0, 0)
+    # 16 ADDS: 16 cycles both ways, the fetch (10) keeps up
+    assert run("narrow") == (16, 16, 16, 0, 0)
+    # MOVS + 4 x (SUBS, BNE), the branch taken 3 times. Low: 9 + 3 x P(1) = 12.
+    # High: each of the 4 blocks waits for its line (5 cycles, more than its 2-3
+    # instructions) = 20, and each taken branch P(3) + FWS(4) = 21: 41
+    assert run("loop") == (9, 12, 41, 3, 0)
+    # LDR from the literal pool 2 + 3 ADDS: low 5; high: the line 5 + the data read's 4 wait states
+    assert run("lit") == (4, 5, 9, 0, 1)
+    # UDIV 2..12 cycles: 4 of them 8 low, 48 high
+    assert run("div", r1=1000, r2=7) == (4, 8, 48, 0, 0)
+
+
 def test_control_cycles_counted_on_a_healthy_chain(elf):
     b, _ = m3emu.measure_cycles(elf, cycles=100, servo_firmware=52)
     c = m3emu.cycle_figures(b)
