@@ -7,7 +7,7 @@ BUILD  := build/native
 M3     := build/m3
 ASAN   := build/asan
 
-.PHONY: all deps native m3 test test-native test-asan test-fuzz test-python check-deps sim bench bench-full clean
+.PHONY: all deps native m3 test test-native test-asan test-fuzz test-python check-deps sim bench bench-full mutants clean
 
 all: native
 
@@ -73,6 +73,16 @@ bench: native
 
 bench-full: native
 	$(PY) host_tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 --fuzz-seconds 120 $(BENCH_ARGS)
+
+# make mutants [LIB=firmware/lib/traj ...] [BASE=commit] [SEED=1] [N=150]: mutation
+# testing of firmware/lib and host_tools/perseus (scripts/mutants.py, docs/testing.md);
+# N mutants sampled per library (0: all), only lines changed since BASE if given.
+# Not part of make test: 150 C++ mutants take about an hour on two shared cores.
+SEED ?= 1
+N    ?= 150
+mutants: deps
+	nice -n 10 $(PY) scripts/mutants.py --seed $(SEED) -n $(N) $(if $(BASE),--base $(BASE)) \
+	  $(foreach l,$(LIB),--lib $(l))
 
 clean:
 	rm -rf build

@@ -1,0 +1,602 @@
+#!/usr/bin/env python3
+"""`make mutants`: mutation testing of the firmware (firmware/lib, C++) and
+the host tools' package (host_tools/perseus, Python). Runs on the developer's
+machine, not on the Due; not part of `make test` (too slow).
+
+    scripts/mutants.py [--lib DIR ...] [--base COMMIT] [--seed S] [-n N]
+                       [--timeout-factor F] [--out build/mutants] [--list]
+
+Mutants are made by maintained tools: PyPI's universalmutator (`mutate`,
+regular-expression rules for C and C++) for firmware/lib/**/*.cpp and
+cosmic-ray (`cosmic-ray init` / `apply`, AST operators) for
+host_tools/perseus/**/*.py. Which mutants: every one of the files under
+--lib (default both libraries), or with --base only those on lines changed
+since that commit; then a seeded sample of N per library (-n, 0 = all;
+random.Random(SEED), so the same seed, tree and tool versions give the same
+mutants).
+
+Each mutant is applied to a copy of the tree (OUT/src: firmware/ and
+host_tools/ copied, the rest linked), never to the work tree:
+
+  C++     the copy has its own build directory (OUT/native, RelWithDebInfo
+          as make native); a mutant recompiles its one object, and the
+          GoogleTest programs that include the file's header (or its
+          library's test_<lib>) are relinked and run. A mutant that does not
+          compile is `invalid`; one whose object code (debug info stripped)
+          is the original's is `equivalent` (the compiler proves it).
+  Python  the host_tools/tests files that import the module run under
+          pytest (-x), no bytecode written.
+
+A mutant is `killed` when a test fails, `timeout` when the tests take longer
+than F x their unmutated time + 10 s (a hang counts as detected), `survived`
+otherwise, unless tests_native/mutants_equivalent.txt names it: `path |
+mutated line, stripped | why it changes no behaviour`, kept by hand. The
+score is (killed + timeout) / (killed + timeout + survived) per library.
+The report (OUT/report.md, OUT/report.json) lists every survivor with its diff.
+"""
+import argparse
+import difflib
+import hashlib
+import json
+import os
+import random
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+TOP = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+LIBS = ("firmware/lib", "host_tools/perseus")
+EQUIV_FILE = os.path.join(TOP, "tests_native", "mutants_equivalent.txt")
+VENV_BIN = os.path.dirname(os.path.abspath(sys.executable))
+
+
+def log(msg):
+    print("mutants: " + msg, flush=True)
+
+
+def fail(msg):
+    print("mutants: error: " + msg, file=sys.stderr, flush=True)
+    sys.exit(2)
+
+
+def run(cmd, timeout=None, cwd=None, env=None):
+    """(returncode or 'timeout', output); the whole process group is ended on a time-out."""
+    p = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         start_new_session=True)
+    try:
+        out, _ = p.communicate(timeout=timeout)
+        return p.returncode, out
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        out, _ = p.communicate()
+        return "timeout", out
+
+
+def tool(name):
+    p = os.path.join(VENV_BIN, name)
+    if os.path.exists(p):
+        return p
+    found = shutil.which(name)
+    if not found:
+        fail("%s is not installed (requirements.txt names its package; make deps installs it)" % name)
+    return found
+
+
+# --- which files, which lines -----------------------------------------------------------
+
+def lib_of(path):
+    for lib in LIBS:
+        if path.startswith(lib + "/"):
+            return lib
+    return None
+
+
+def source_files(libs):
+    out = []
+    for d in libs:
+        full = os.path.join(TOP, d)
+        if not os.path.isdir(full):
+            fail("--lib %s: no such folder (expected one of %s or a folder under them)" % (d, ", ".join(LIBS)))
+        if lib_of(d.rstrip("/") + "/x") is None:
+            fail("--lib %s is neither under firmware/lib nor host_tools/perseus" % d)
+        for root, dirs, files in os.walk(full):
+            dirs[:] = sorted(x for x in dirs if x != "__pycache__")
+            for f in sorted(files):
+                rel = os.path.relpath(os.path.join(root, f), TOP)
+                if (rel.startswith("firmware/lib/") and f.endswith(".cpp")) or \
+                        (rel.startswith("host_tools/perseus/") and f.endswith(".py") and f != "__init__.py"):
+                    out.append(rel)
+    return sorted(set(out))
+
+
+def changed_lines(base, files):
+    """{path: set of line numbers} changed (added or modified) since commit base."""
+    r = subprocess.run(["git", "-C", TOP, "rev-parse", "--verify", base + "^{commit}"], capture_output=True,
+                       text=True)
+    if r.returncode != 0:
+        fail("--base %s is not a commit: %s" % (base, r.stderr.strip()))
+    r = subprocess.run(["git", "-C", TOP, "diff", "-U0", base, "--"] + files, capture_output=True, text=True)
+    out, cur = {}, None
+    for line in r.stdout.splitlines():
+        if line.startswith("+++ "):
+            cur = line[6:] if line.startswith("+++ b/") else None
+        elif line.startswith("@@") and cur:
+            m = re.match(r"@@ -\S+ \+(\d+)(?:,(\d+))? @@", line)
+            start, n = int(m.group(1)), int(m.group(2) or 1)
+            out.setdefault(cur, set()).update(range(start, start + n))
+    return out
+
+
+# --- the copy of the tree ------------------------------------------------------------------
+
+def prepare_copy(out):
+    """OUT/src: firmware/ and host_tools/ copied (mutants go there), the rest linked."""
+    src = os.path.join(out, "src")
+    os.makedirs(src, exist_ok=True)
+    for name in ("firmware", "host_tools"):
+        dst = os.path.join(src, name)
+        if os.path.isdir(dst):
+            shutil.rmtree(dst)
+        shutil.copytree(os.path.join(TOP, name), dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    for name in ("CMakeLists.txt", "tests_native", "tests_hil_sim", "scripts", "pytest.ini", "requirements.txt",
+                 "docs"):
+        link = os.path.join(src, name)
+        if not os.path.lexists(link) and os.path.exists(os.path.join(TOP, name)):
+            os.symlink(os.path.join(TOP, name), link)
+    # the Python tests reach the native build through ROOT/build
+    link = os.path.join(src, "build")
+    if not os.path.lexists(link):
+        os.makedirs(os.path.join(out, "build-link"), exist_ok=True)
+        native = os.path.join(TOP, "build", "native")
+        if os.path.isdir(native) and not os.path.lexists(os.path.join(out, "build-link", "native")):
+            os.symlink(native, os.path.join(out, "build-link", "native"))
+        os.symlink(os.path.join(out, "build-link"), link)
+    return src
+
+
+# --- making mutants -------------------------------------------------------------------------
+
+class Mutant(object):
+    __slots__ = ("path", "key", "line", "before", "after", "text", "op", "occurrence", "status", "detail",
+                 "seconds", "equiv_reason")
+
+    def __init__(self, path, key, line, before, after, text=None, op=None, occurrence=None):
+        self.path, self.key, self.line, self.before, self.after = path, key, line, before, after
+        self.text, self.op, self.occurrence = text, op, occurrence
+        self.status, self.detail, self.seconds, self.equiv_reason = None, "", 0.0, None
+
+    def diff(self):
+        return "--- %s\n+++ %s (mutant)\n@@ line %d @@\n-%s\n+%s" % (self.path, self.path, self.line,
+                                                                   self.before.rstrip("\n"), self.after.rstrip("\n"))
+
+
+def sha1(path):
+    with open(path, "rb") as f:
+        return hashlib.sha1(f.read()).hexdigest()
+
+
+def cpp_mutants(path, gen_dir):
+    """universalmutator's mutants of one C++ file, kept as (line, new text) in
+    mutants.json beside the file's content hash (its mutant files removed)."""
+    full = os.path.join(TOP, path)
+    d = os.path.join(gen_dir, path.replace("/", "_") + "." + sha1(full)[:12])
+    table = os.path.join(d, "mutants.json")
+    with open(full) as f:
+        orig = f.readlines()
+    if not os.path.exists(table):
+        if os.path.isdir(d):
+            shutil.rmtree(d)
+        os.makedirs(d)
+        tmp = os.path.join(d, os.path.basename(path))
+        shutil.copy(full, tmp)
+        code, out = run([tool("mutate"), tmp, "--noCheck", "--mutantDir", d], timeout=1200, cwd=d)
+        if code != 0:
+            fail("universalmutator on %s failed: %s" % (path, out[-600:]))
+        os.remove(tmp)
+        stem = os.path.splitext(os.path.basename(path))[0]
+        rx = re.compile(re.escape(stem) + r"\.mutant\.(\d+)\.cpp$")
+        rows = []
+        for name in os.listdir(d):
+            m = rx.match(name)
+            if not m:
+                continue
+            with open(os.path.join(d, name)) as f:
+                new = f.readlines()
+            os.remove(os.path.join(d, name))
+            sm = difflib.SequenceMatcher(None, orig, new, autojunk=False)
+            ops = [o for o in sm.get_opcodes() if o[0] != "equal"]
+            if not ops:
+                continue
+            _, i1, i2, j1, j2 = ops[0]
+            rows.append([int(m.group(1)), i1, i2, "".join(new[j1:j2])])
+        rows.sort()
+        with open(table + ".tmp", "w") as f:
+            json.dump(rows, f)
+        os.replace(table + ".tmp", table)
+    with open(table) as f:
+        rows = json.load(f)
+    out = []
+    for k, i1, i2, repl in rows:
+        before = "".join(orig[i1:i2]) or "\n"
+        out.append(Mutant(path, "%s#u%d" % (path, k), i1 + 1, before, repl or "(line removed)\n",
+                          text="".join(orig[:i1]) + repl + "".join(orig[i2:])))
+    return out
+
+
+def first_change(orig, new):
+    """(line number, old line, new line) of the one line a mutant changes."""
+    sm = difflib.SequenceMatcher(None, orig, new, autojunk=False)
+    for tag, i1, i2, j1, j2 in sm.get_opcodes():
+        if tag != "equal":
+            before = "".join(orig[i1:i2]) or "\n"
+            after = "".join(new[j1:j2]) or "(line removed)\n"
+            return i1 + 1, before, after
+    return None, None, None
+
+
+def py_mutants(path, gen_dir):
+    """cosmic-ray's mutants of one module: (operator, occurrence) and the line they change."""
+    full = os.path.join(TOP, path)
+    d = os.path.join(gen_dir, path.replace("/", "_") + "." + sha1(full)[:12])
+    db = os.path.join(d, "session.sqlite")
+    if not os.path.exists(os.path.join(d, ".done")):
+        if os.path.isdir(d):
+            shutil.rmtree(d)
+        os.makedirs(d)
+        cfg = os.path.join(d, "cosmic-ray.toml")
+        with open(cfg, "w") as f:
+            f.write('[cosmic-ray]\nmodule-path = "%s"\ntimeout = 60.0\nexcluded-modules = []\n'
+                    'test-command = "true"\n[cosmic-ray.distributor]\nname = "local"\n' % full)
+        code, out = run([tool("cosmic-ray"), "init", cfg, db], timeout=600, cwd=d)
+        if code != 0:
+            fail("cosmic-ray init on %s failed: %s" % (path, out[-600:]))
+        open(os.path.join(d, ".done"), "w").close()
+    code, out = run([tool("cosmic-ray"), "dump", db], timeout=600, cwd=d)
+    if code != 0:
+        fail("cosmic-ray dump on %s failed: %s" % (path, out[-600:]))
+    with open(full) as f:
+        orig = f.readlines()
+    items = []
+    for line in out.splitlines():
+        if not line.startswith("["):
+            continue
+        job = json.loads(line)[0]
+        for m in job["mutations"]:
+            items.append((m["operator_name"], int(m["occurrence"]), int(m["start_pos"][0])))
+    items.sort()
+    res = []
+    for op, occ, ln in items:
+        before = orig[ln - 1] if 0 < ln <= len(orig) else "\n"
+        res.append(Mutant(path, "%s#%s#%d" % (path, op, occ), ln, before, "(cosmic-ray %s #%d)\n" % (op, occ),
+                          op=op, occurrence=occ))
+    return res
+
+
+# --- the kept list of equivalent mutants --------------------------------------------------------
+
+def read_equivalents():
+    """{(path, mutated line stripped): reason} from tests_native/mutants_equivalent.txt."""
+    out = {}
+    if not os.path.exists(EQUIV_FILE):
+        return out
+    with open(EQUIV_FILE) as f:
+        for n, line in enumerate(f, 1):
+            if not line.strip() or line.lstrip().startswith("#"):
+                continue
+            parts = [p.strip() for p in line.rstrip("\n").split(" | ")]
+            if len(parts) != 3 or not parts[2]:
+                fail("%s line %d: expected 'path | mutated line | reason', got %r" % (EQUIV_FILE, n, line.strip()))
+            out[(parts[0], parts[1])] = parts[2]
+    return out
+
+
+# --- running: C++ -----------------------------------------------------------------------------
+
+class CppRunner(object):
+    def __init__(self, out, src, factor, jobs):
+        self.out, self.src, self.factor, self.jobs = out, src, factor, jobs
+        self.build = os.path.join(out, "native")
+        self.base_time = {}
+        self.orig_obj = {}
+
+    def setup(self, files):
+        if not os.path.exists(os.path.join(self.build, "build.ninja")):
+            code, out = run(["cmake", "-S", self.src, "-B", self.build, "-G", "Ninja",
+                             "-DCMAKE_BUILD_TYPE=RelWithDebInfo"], timeout=600)
+            if code != 0:
+                fail("cmake for the mutant build: %s" % out[-1500:])
+        self.targets = {f: self.tests_for(f) for f in files}
+        want = sorted(set(t for ts in self.targets.values() for t in ts))
+        log("C++: building the mutant build's copy (%s): %s" % (self.build, " ".join(want)))
+        code, out = run(["ninja", "-C", self.build, "-j", str(self.jobs)] + want, timeout=3600)
+        if code != 0:
+            fail("the unmutated copy does not build: %s" % out[-2000:])
+        for t in want:   # the unmutated tests must pass, and how long they take sets the time-out
+            t0 = time.monotonic()
+            code, out = run([os.path.join(self.build, t), "--gtest_brief=1"], timeout=900, cwd=self.src)
+            if code != 0:
+                fail("%s fails before any mutant: %s" % (t, out[-1500:]))
+            self.base_time[t] = time.monotonic() - t0
+        for f in files:
+            obj = self.obj(f)
+            self.orig_obj[f] = self.stripped(obj)
+
+    def tests_for(self, path):
+        """The GoogleTest programs that include the file's header; else its library's test_<lib>."""
+        header = os.path.splitext(os.path.basename(path))[0] + ".h"
+        rx = re.compile(r'#\s*include\s*"%s"' % re.escape(header))
+        out = []
+        tdir = os.path.join(TOP, "tests_native")
+        for d in sorted(os.listdir(tdir)):
+            full = os.path.join(tdir, d)
+            if not (d.startswith("test_") and os.path.isdir(full)):
+                continue
+            for root, _, names in os.walk(full):
+                if any(n.endswith((".cpp", ".h")) and rx.search(open(os.path.join(root, n), errors="replace").read())
+                       for n in names):
+                    out.append(d)
+                    break
+        if not out:
+            lib = path.split("/")[2]
+            if os.path.isdir(os.path.join(tdir, "test_" + lib)):
+                out = ["test_" + lib]
+        return out
+
+    def obj(self, path):
+        return os.path.join(self.build, "CMakeFiles", "perseus_fw.dir", path + ".o")
+
+    def stripped(self, obj):
+        tmp = obj + ".stripped"
+        code, out = run(["objcopy", "--strip-debug", obj, tmp], timeout=120)
+        if code != 0:
+            fail("objcopy --strip-debug %s: %s" % (obj, out))
+        with open(tmp, "rb") as f:
+            data = f.read()
+        os.remove(tmp)
+        return data
+
+    def restore(self, path):
+        shutil.copy2(os.path.join(TOP, path), os.path.join(self.src, path))
+        os.utime(os.path.join(self.src, path))   # newer than the mutant's object: ninja rebuilds it
+
+    def run_one(self, m):
+        dst = os.path.join(self.src, m.path)
+        with open(dst, "w") as f:
+            f.write(m.text)
+        obj = self.obj(m.path)
+        rel_obj = os.path.relpath(obj, self.build)
+        code, out = run(["ninja", "-C", self.build, rel_obj], timeout=600)
+        if code != 0:
+            return "invalid", "does not compile" if code != "timeout" else "compile timed out"
+        if self.stripped(obj) == self.orig_obj[m.path]:
+            return "equivalent", "same object code as the original (the compiler proves it)"
+        targets = self.targets[m.path]
+        if not targets:
+            return "survived", "no test program covers it"
+        code, out = run(["ninja", "-C", self.build, "-j", str(self.jobs)] + targets, timeout=900)
+        if code != 0:
+            return "invalid", "does not link: " + out.strip().splitlines()[-1][:200]
+        for t in targets:
+            limit = self.factor * self.base_time[t] + 10
+            code, out = run([os.path.join(self.build, t), "--gtest_brief=1", "--gtest_fail_fast"], timeout=limit,
+                            cwd=self.src)
+            if code == "timeout":
+                return "timeout", "%s over %.0f s" % (t, limit)
+            if code != 0:
+                failed = re.findall(r"\[  FAILED  \] (\S+)", out)
+                return "killed", "%s: %s" % (t, failed[0] if failed else "exit %s" % code)
+        return "survived", "tests passed: " + " ".join(targets)
+
+
+# --- running: Python -----------------------------------------------------------------------------
+
+class PyRunner(object):
+    def __init__(self, out, src, factor):
+        self.out, self.src, self.factor = out, src, factor
+        self.base_time = {}
+        self.env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+
+    def tests_for(self, path):
+        """host_tools/tests files that import the module (perseus.X or from perseus(.pkg) import X)."""
+        mod = os.path.splitext(path[len("host_tools/"):])[0].replace("/", ".")   # perseus.x or perseus.pkg.x
+        parent, name = mod.rsplit(".", 1)
+        rx = re.compile(r"(\b%s\b)|(from\s+%s\s+import\s+[^\n]*\b%s\b)" % (re.escape(mod), re.escape(parent),
+                                                                         re.escape(name)))
+        tdir = os.path.join(TOP, "host_tools", "tests")
+        return sorted("host_tools/tests/" + n for n in os.listdir(tdir)
+                      if n.startswith("test_") and n.endswith(".py") and rx.search(open(os.path.join(tdir, n)).read()))
+
+    def pytest(self, tests, timeout):
+        return run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider"] + tests, timeout=timeout,
+                   cwd=self.src, env=self.env)
+
+    def setup(self, files):
+        self.targets = {f: self.tests_for(f) for f in files}
+        for f in files:
+            tests = self.targets[f]
+            if not tests:
+                continue
+            key = tuple(tests)
+            if key in self.base_time:
+                continue
+            t0 = time.monotonic()
+            code, out = self.pytest(tests, 1800)
+            if code != 0:
+                fail("%s fail before any mutant: %s" % (" ".join(tests), out[-1500:]))
+            self.base_time[key] = time.monotonic() - t0
+
+    def restore(self, path):
+        shutil.copy2(os.path.join(TOP, path), os.path.join(self.src, path))
+
+    def run_one(self, m):
+        dst = os.path.join(self.src, m.path)
+        code, out = run([tool("cosmic-ray"), "apply", dst, m.op, str(m.occurrence)], timeout=120, cwd=self.src)
+        if code != 0:
+            return "invalid", "cosmic-ray apply failed: " + out.strip()[-200:]
+        with open(dst) as f:
+            new = f.readlines()
+        with open(os.path.join(TOP, m.path)) as f:
+            orig = f.readlines()
+        line, before, after = first_change(orig, new)
+        if line is not None:
+            m.line, m.before, m.after = line, before, after
+        else:
+            return "equivalent", "the operator changed no source text"
+        tests = self.targets[m.path]
+        if not tests:
+            return "survived", "no test imports it"
+        limit = self.factor * self.base_time[tuple(tests)] + 10
+        code, out = self.pytest(tests, limit)
+        if code == "timeout":
+            return "timeout", "over %.0f s" % limit
+        if code != 0:
+            failed = re.findall(r"^FAILED (\S+)", out, re.M) or re.findall(r"^ERROR (\S+)", out, re.M)
+            return "killed", failed[0] if failed else "pytest exit %s" % code
+        return "survived", "tests passed: " + " ".join(os.path.basename(t) for t in tests)
+
+
+# --- the run ---------------------------------------------------------------------------------
+
+def score(ms):
+    k = sum(1 for m in ms if m.status == "killed")
+    t = sum(1 for m in ms if m.status == "timeout")
+    s = sum(1 for m in ms if m.status == "survived")
+    e = sum(1 for m in ms if m.status == "equivalent")
+    i = sum(1 for m in ms if m.status == "invalid")
+    judged = k + t + s
+    return {"mutants": len(ms), "killed": k, "timeout": t, "survived": s, "equivalent": e, "invalid": i,
+            "score": (k + t) / float(judged) if judged else None}
+
+
+def report(out, args, by_lib, started, command):
+    lines = ["# Mutation testing report", "",
+             "`%s` (seed %d, %s per library), %s, %.0f s." % (
+                 command, args.seed, "all" if args.n == 0 else "sample of %d" % args.n,
+                 time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), time.monotonic() - started), "",
+             "| library | mutants | killed | timeout | survived | equivalent | invalid | score |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    data = {"command": command, "seed": args.seed, "n": args.n, "base": args.base, "libraries": {}}
+    for lib, ms in by_lib.items():
+        sc = score(ms)
+        lines.append("| %s | %d | %d | %d | %d | %d | %d | %s |" % (
+            lib, sc["mutants"], sc["killed"], sc["timeout"], sc["survived"], sc["equivalent"], sc["invalid"],
+            "-" if sc["score"] is None else "%.1f %%" % (100 * sc["score"])))
+        data["libraries"][lib] = dict(sc, mutants_list=[{
+            "key": m.key, "path": m.path, "line": m.line, "status": m.status, "detail": m.detail,
+            "before": m.before, "after": m.after, "seconds": round(m.seconds, 2)} for m in ms])
+    lines += ["", "score: (killed + timeout) / (killed + timeout + survived); equivalent: the compiler "
+              "made the same object code, or tests_native/mutants_equivalent.txt names it; invalid: does "
+              "not compile", ""]
+    for lib, ms in by_lib.items():
+        surv = [m for m in ms if m.status == "survived"]
+        if surv:
+            lines += ["## Survivors in %s" % lib, ""]
+            for m in surv:
+                lines += ["`%s` (%s)" % (m.key, m.detail), "", "```diff", m.diff(), "```", ""]
+        eq = [m for m in ms if m.status == "equivalent"]
+        if eq:
+            lines += ["## Equivalent in %s" % lib, ""]
+            lines += ["- `%s:%d` %s: `%s`" % (m.path, m.line, m.detail, m.after.strip()[:100]) for m in eq]
+            lines.append("")
+    with open(os.path.join(out, "report.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    with open(os.path.join(out, "report.json"), "w") as f:
+        json.dump(data, f, indent=1)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="mutants.py", description="mutation testing of firmware/lib and host_tools/perseus")
+    ap.add_argument("--lib", action="append", help="a folder under firmware/lib or host_tools/perseus (repeatable; "
+                                                   "default: both libraries)")
+    ap.add_argument("--base", help="only mutants on lines changed since this commit")
+    ap.add_argument("--seed", type=int, default=1, help="the sample's seed (default 1)")
+    ap.add_argument("-n", type=int, default=150, help="mutants sampled per library (0: all; default 150)")
+    ap.add_argument("--timeout-factor", type=float, default=5.0, help="a mutant's tests may take this many times "
+                                                                      "their unmutated time + 10 s (default 5)")
+    ap.add_argument("--jobs", type=int, default=2, help="ninja -j for relinking (default 2)")
+    ap.add_argument("--out", default=os.path.join(TOP, "build", "mutants"))
+    ap.add_argument("--list", action="store_true", help="print the sampled mutants and stop")
+    args = ap.parse_args(argv)
+    if args.n < 0 or args.timeout_factor <= 0:
+        ap.error("-n must be 0 or more and --timeout-factor above 0")
+    libs = [l.rstrip("/") for l in (args.lib or LIBS)]
+    files = source_files(libs)
+    lines = changed_lines(args.base, files) if args.base else None
+    if lines is not None:
+        files = [f for f in files if f in lines]
+    out = os.path.abspath(args.out)
+    gen = os.path.join(out, "generated")
+    os.makedirs(gen, exist_ok=True)
+    started = time.monotonic()
+    command = "scripts/mutants.py " + " ".join(argv if argv is not None else sys.argv[1:])
+
+    by_lib = {}
+    for f in files:
+        ms = cpp_mutants(f, gen) if f.endswith(".cpp") else py_mutants(f, gen)
+        if lines is not None:
+            ms = [m for m in ms if m.line in lines[f]]
+        by_lib.setdefault(lib_of(f), []).extend(ms)
+    rng = random.Random(args.seed)
+    for lib in sorted(by_lib):
+        ms = by_lib[lib]
+        if args.n and len(ms) > args.n:
+            by_lib[lib] = sorted(rng.sample(ms, args.n), key=lambda m: (m.path, m.line, m.key))
+        log("%s: %d mutants of %d files%s" % (lib, len(by_lib[lib]), len(set(m.path for m in ms)),
+                                              " (sample of %d)" % len(ms) if len(by_lib[lib]) < len(ms) else ""))
+    if args.list:
+        for lib in sorted(by_lib):
+            for m in by_lib[lib]:
+                print("%s:%d %s -> %s" % (m.path, m.line, m.before.strip()[:80], m.after.strip()[:80]))
+        return 0
+    if not any(by_lib.values()):
+        log("no mutants (nothing under %s%s)" % (", ".join(libs), " changed since " + args.base if args.base else ""))
+        return 0
+
+    equiv = read_equivalents()
+    src = prepare_copy(out)
+    runners = {}
+    if any(m.path.endswith(".cpp") for ms in by_lib.values() for m in ms):
+        runners["cpp"] = CppRunner(out, src, args.timeout_factor, args.jobs)
+        runners["cpp"].setup(sorted(set(m.path for ms in by_lib.values() for m in ms if m.path.endswith(".cpp"))))
+    if any(m.path.endswith(".py") for ms in by_lib.values() for m in ms):
+        runners["py"] = PyRunner(out, src, args.timeout_factor)
+        runners["py"].setup(sorted(set(m.path for ms in by_lib.values() for m in ms if m.path.endswith(".py"))))
+    total = sum(len(ms) for ms in by_lib.values())
+    done = 0
+    for lib in sorted(by_lib):
+        current = None
+        for m in by_lib[lib]:
+            r = runners["cpp" if m.path.endswith(".cpp") else "py"]
+            if current and current != m.path:
+                r.restore(current)
+            current = m.path
+            t0 = time.monotonic()
+            try:
+                m.status, m.detail = r.run_one(m)
+            finally:
+                r.restore(m.path)
+            m.seconds = time.monotonic() - t0
+            reason = equiv.get((m.path, m.after.strip()))
+            if m.status == "survived" and reason:
+                m.status, m.detail = "equivalent", "kept list: " + reason
+            done += 1
+            log("[%d/%d] %s %s:%d %s (%.0f s)%s" % (done, total, m.status, m.path, m.line, m.detail[:90], m.seconds,
+                                                    "" if m.status != "survived" else "\n    - %s\n    + %s" % (
+                                                        m.before.strip()[:120], m.after.strip()[:120])))
+        if current:
+            runners["cpp" if current.endswith(".cpp") else "py"].restore(current)
+        report(out, args, by_lib, started, command)
+    for lib in sorted(by_lib):
+        sc = score(by_lib[lib])
+        log("%s: %d mutants: %d killed, %d timeout, %d survived, %d equivalent, %d invalid; score %s (seed %d)" % (
+            lib, sc["mutants"], sc["killed"], sc["timeout"], sc["survived"], sc["equivalent"], sc["invalid"],
+            "-" if sc["score"] is None else "%.1f %%" % (100 * sc["score"]), args.seed))
+    log("report: %s" % os.path.join(out, "report.md"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
