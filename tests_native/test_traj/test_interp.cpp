@@ -544,15 +544,16 @@ TEST(Interp, LookAheadInTheLastSegmentReadsNothingPastTheEnd) {
   traj_cursor_reset(&c);
   const uint32_t last_seg_us = t->wp[PERSEUS_MAX_WAYPOINTS - 2].t_ms * 1000u;
   const uint32_t end_us = t->wp[PERSEUS_MAX_WAYPOINTS - 1].t_ms * 1000u;
-  uint32_t in_last = 0;
+  uint32_t in_last = 0, steps_past_end = 0;
   for (uint32_t us = last_seg_us - 20000; us < end_us; us += 1000) {
     uint16_t out[PERSEUS_CHANNELS];
-    traj_sample(*t, &c, us, out);
+    traj_sample(*t, &c, us, out);  // goes on sampling, so that ASan sees a read past the end
     if (us >= last_seg_us) {
       ASSERT_EQ(c.seg, PERSEUS_MAX_WAYPOINTS - 2);
-      ASSERT_EQ(c.ahead_step, 0) << "a look-ahead step for a segment past the end, at " << us;
+      if (c.ahead_step != 0) ++steps_past_end;
       ++in_last;
     }
   }
+  EXPECT_EQ(steps_past_end, 0u) << "look-ahead steps for a segment past the end";
   EXPECT_GT(in_last, 100u);
 }
