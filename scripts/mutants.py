@@ -132,15 +132,36 @@ def changed_lines(base, files):
 
 # --- the copy of the tree ------------------------------------------------------------------
 
+def sync_tree(a, b):
+    """Makes folder b hold what a holds. A file whose content differs is copied
+    with a new time stamp (so that the copy's build recompiles it: an object
+    built from a mutant is older than its restored source); the same content
+    is left alone, extra files are removed."""
+    keep = set()
+    for root, dirs, files in os.walk(a):
+        dirs[:] = [d for d in dirs if d != "__pycache__"]
+        rel = os.path.relpath(root, a)
+        os.makedirs(os.path.join(b, rel), exist_ok=True)
+        for f in files:
+            if f.endswith(".pyc"):
+                continue
+            x, y = os.path.join(root, f), os.path.normpath(os.path.join(b, rel, f))
+            keep.add(y)
+            if not os.path.exists(y) or open(x, "rb").read() != open(y, "rb").read():
+                shutil.copyfile(x, y)
+    for root, dirs, files in os.walk(b):
+        for f in files:
+            y = os.path.normpath(os.path.join(root, f))
+            if y not in keep and "__pycache__" not in y:
+                os.remove(y)
+
+
 def prepare_copy(out):
     """OUT/src: firmware/ and host_tools/ copied (mutants go there), the rest linked."""
     src = os.path.join(out, "src")
     os.makedirs(src, exist_ok=True)
     for name in ("firmware", "host_tools"):
-        dst = os.path.join(src, name)
-        if os.path.isdir(dst):
-            shutil.rmtree(dst)
-        shutil.copytree(os.path.join(TOP, name), dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        sync_tree(os.path.join(TOP, name), os.path.join(src, name))
     for name in ("CMakeLists.txt", "tests_native", "tests_hil_sim", "scripts", "pytest.ini", "requirements.txt",
                  "docs"):
         link = os.path.join(src, name)
