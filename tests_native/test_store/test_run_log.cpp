@@ -292,6 +292,28 @@ TEST_F(RunLogTest, HostileNamesInTheHeaderAreCleaned) {
   EXPECT_EQ(0u, text.find("# PERSEUS run log R00001: trajectory A?B?, mode x?y\n"));
 }
 
+// Printable ASCII is kept as it is, up to '~'; DEL and a comma are not.
+TEST_F(RunLogTest, HeaderKeepsPrintableAsciiUpToTheTilde) {
+  ASSERT_TRUE(log.open_run("A~Z", "x\x7fy", err, sizeof(err)));
+  log.close_run();
+  drain(log, 512);
+  std::string text = fs.text("LOGS/R00001.CSV");
+  EXPECT_EQ(0u, text.find("# PERSEUS run log R00001: trajectory A~Z, mode x?y\n")) << text.substr(0, 80);
+}
+
+// Only R#####.CSV files are run logs: an extension one letter off (either
+// side of each letter of CSV) is another file, neither counted nor numbered.
+TEST_F(RunLogTest, OnlyCsvFilesAreRunLogs) {
+  for (const char* f : {"LOGS/R00009.CZV", "LOGS/R00008.ASV", "LOGS/R00007.DSV", "LOGS/R00006.CSW",
+                        "LOGS/R00005.CSU", "LOGS/R00004.BSV", "LOGS/R00003.CRV", "LOGS/R00002.CTV"})
+    fs.put(f, "not a log\n");
+  RunLog l2;
+  ASSERT_TRUE(l2.begin(&fs, 10, err, sizeof(err)));
+  EXPECT_EQ(0, l2.count());
+  ASSERT_TRUE(l2.open_run("PUSH", "smooth", err, sizeof(err)));
+  EXPECT_EQ(1u, l2.current_number());
+}
+
 TEST(RunLogNoCard, NotReady) {
   FakeFs fs;
   fs.refuse_mkdir = true;

@@ -421,6 +421,32 @@ TEST(Interp, FloatOnlyChannelTakesTheFloatCubic) {
   EXPECT_GT(out[0], 1500);
 }
 
+// The float cubic is the cursor's segment's and channel's: segment 2 and
+// channel 1 here, so that neither stands in for the other (a mutant that
+// swapped them in cubic_of's call passed the channel-0, segment-0 case above).
+TEST(Interp, FloatOnlyChannelTakesItsOwnSegmentsCubic) {
+  traj_clear(&g_t);
+  traj_add(&g_t, 0, 1000, 1000, 1000, 1000);
+  traj_add(&g_t, 100, 1000, 1100, 1000, 1000);
+  traj_add(&g_t, 200, 1000, 1700, 1000, 1000);
+  traj_add(&g_t, 300, 1000, 3100, 1000, 1000);
+  traj_add(&g_t, 400, 1000, 3200, 1000, 1000);
+  TrajCursor c;
+  traj_cursor_reset(&c);
+  uint16_t out[PERSEUS_CHANNELS];
+  traj_sample(g_t, &c, 200000, out);  // enters segment 2
+  ASSERT_EQ(c.seg, 2);
+  c.float_only = 1u << 1;
+  c.q[1][0] = c.q[1][1] = c.q[1][2] = 0;  // the fixed path would hold 1700
+  for (uint32_t us = 210000; us < 300000; us += 20000) {
+    traj_sample(g_t, &c, us, out);
+    uint16_t lo, hi;
+    const double v = exact_value(g_t, us, 1, &lo, &hi);
+    EXPECT_NEAR(out[1], v, 0.5 + 1e-3) << us;
+  }
+  EXPECT_GT(out[1], 2500);
+}
+
 // The scale of s is the exact floor(2^(29 + shift) / h) for every length a
 // segment can have, and dt * inv_q >> shift stays within 1.5 units of dt 2^29 / h.
 TEST(Interp, SScaleIsTheExactQuotient) {

@@ -203,6 +203,11 @@ TEST(Parse, NanOrInfTimeIsABadTimeNotAKeyword) {
     expect_error(file(h, w + " 2048 2048 2048 1\n"), 5, {named.c_str(), "ms 0..3600000"});
     expect_error(file(h, "0 2048 2048 2048 1\n" + w + " 2048 2048 2048 1\n"), 6, {named.c_str()});
   }
+  // a data line whose time starts with another sign is a bad time too, not an unknown keyword
+  for (const char* w : {"*5", "@1", "_3", "=0"}) {
+    const std::string named = "time '" + std::string(w) + "' is not a number";
+    expect_error(file(h, "0 2048 2048 2048 1\n" + std::string(w) + " 2048 2048 2048 1\n"), 6, {named.c_str()});
+  }
   // words that only start like them are still unknown keywords
   expect_error(file(std::string("info 1\n") + kHeader, kData), 2, {"unknown keyword", "'info'"});
   expect_error(file(std::string("nano 1\n") + kHeader, kData), 2, {"unknown keyword", "'nano'"});
