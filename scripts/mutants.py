@@ -12,8 +12,8 @@ cosmic-ray (`cosmic-ray init` / `apply`, AST operators) for
 host_tools/perseus/**/*.py. Which mutants: every one of the files under
 --lib (default both libraries), or with --base only those on lines changed
 since that commit; then a seeded sample of N per library (-n, 0 = all;
-random.Random(SEED), so the same seed, tree and tool versions give the same
-mutants).
+random.Random(SEED) orders them, and the first N that compile to new code
+are judged, so the same seed, tree and tool versions give the same mutants).
 
 Each mutant is applied to a copy of the tree (OUT/src: firmware/ and
 host_tools/ copied, the rest linked), never to the work tree:
@@ -29,7 +29,7 @@ host_tools/ copied, the rest linked), never to the work tree:
 
 A mutant is `killed` when a test fails, `timeout` when the tests take longer
 than F x their unmutated time + 10 s (a hang counts as detected), `survived`
-otherwise, unless tests_native/mutants_equivalent.txt names it: `path |
+otherwise, unless tests_native/mutants_equivalent.txt names it: `path[:line] |
 mutated line, stripped | why it changes no behaviour`, kept by hand. The
 score is (killed + timeout) / (killed + timeout + survived) per library.
 The report (OUT/report.md, OUT/report.json) lists every survivor with its diff.
@@ -314,6 +314,12 @@ def read_equivalents():
     return out
 
 
+def equivalent_reason(equiv, m):
+    """The kept list's reason for mutant m: an entry 'path:line' (that line only) or 'path' (any line)."""
+    after = m.after.strip()
+    return equiv.get(("%s:%d" % (m.path, m.line), after)) or equiv.get((m.path, after))
+
+
 # --- running: C++ -----------------------------------------------------------------------------
 
 class CppRunner(object):
@@ -495,7 +501,7 @@ def score(ms):
 def report(out, args, by_lib, started, command):
     lines = ["# Mutation testing report", "",
              "`%s` (seed %d, %s per library), %s, %.0f s." % (
-                 command, args.seed, "all" if args.n == 0 else "sample of %d" % args.n,
+                 command, args.seed, "all mutants" if args.n == 0 else "the first %d judged of a seeded order" % args.n,
                  time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), time.monotonic() - started), "",
              "| library | mutants | killed | timeout | survived | equivalent | invalid | score |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -534,7 +540,8 @@ def main(argv=None):
                                                    "default: both libraries)")
     ap.add_argument("--base", help="only mutants on lines changed since this commit")
     ap.add_argument("--seed", type=int, default=1, help="the sample's seed (default 1)")
-    ap.add_argument("-n", type=int, default=150, help="mutants sampled per library (0: all; default 150)")
+    ap.add_argument("-n", type=int, default=150, help="mutants judged per library (0: all; default 150); those "
+                                                        "that do not compile or compile to the same code are not counted")
     ap.add_argument("--timeout-factor", type=float, default=5.0, help="a mutant's tests may take this many times "
                                                                       "their unmutated time + 10 s (default 5)")
     ap.add_argument("--jobs", type=int, default=2, help="ninja -j for relinking (default 2)")
@@ -560,36 +567,46 @@ def main(argv=None):
         if lines is not None:
             ms = [m for m in ms if m.line in lines[f]]
         by_lib.setdefault(lib_of(f), []).extend(ms)
+    # the sample: each library's mutants in a seeded random order, taken until N
+    # of them are judged (killed, timeout or survived): the mutants that do not
+    # compile or compile to the original's code are reported beside, not counted
     rng = random.Random(args.seed)
+    pool = {}
     for lib in sorted(by_lib):
-        ms = by_lib[lib]
-        if args.n and len(ms) > args.n:
-            by_lib[lib] = sorted(rng.sample(ms, args.n), key=lambda m: (m.path, m.line, m.key))
-        log("%s: %d mutants of %d files%s" % (lib, len(by_lib[lib]), len(set(m.path for m in ms)),
-                                              " (sample of %d)" % len(ms) if len(by_lib[lib]) < len(ms) else ""))
+        ms = sorted(by_lib[lib], key=lambda m: m.key)
+        rng.shuffle(ms)
+        pool[lib] = ms
+        log("%s: %d mutants of %d files; %s" % (lib, len(ms), len(set(m.path for m in ms)),
+                                              "all of them" if not args.n else "the first %d judged of a seeded order"
+                                              % args.n))
     if args.list:
-        for lib in sorted(by_lib):
-            for m in by_lib[lib]:
+        for lib in sorted(pool):
+            for m in pool[lib][:args.n or None]:
                 print("%s:%d %s -> %s" % (m.path, m.line, m.before.strip()[:80], m.after.strip()[:80]))
         return 0
-    if not any(by_lib.values()):
+    if not any(pool.values()):
         log("no mutants (nothing under %s%s)" % (", ".join(libs), " changed since " + args.base if args.base else ""))
         return 0
 
     equiv = read_equivalents()
     src = prepare_copy(out)
     runners = {}
-    if any(m.path.endswith(".cpp") for ms in by_lib.values() for m in ms):
+    if any(m.path.endswith(".cpp") for ms in pool.values() for m in ms):
         runners["cpp"] = CppRunner(out, src, args.timeout_factor, args.jobs)
-        runners["cpp"].setup(sorted(set(m.path for ms in by_lib.values() for m in ms if m.path.endswith(".cpp"))))
-    if any(m.path.endswith(".py") for ms in by_lib.values() for m in ms):
+        runners["cpp"].setup(sorted(set(m.path for ms in pool.values() for m in ms if m.path.endswith(".cpp"))))
+    if any(m.path.endswith(".py") for ms in pool.values() for m in ms):
         runners["py"] = PyRunner(out, src, args.timeout_factor)
-        runners["py"].setup(sorted(set(m.path for ms in by_lib.values() for m in ms if m.path.endswith(".py"))))
-    total = sum(len(ms) for ms in by_lib.values())
+        runners["py"].setup(sorted(set(m.path for ms in pool.values() for m in ms if m.path.endswith(".py"))))
     done = 0
-    for lib in sorted(by_lib):
+    by_lib = {lib: [] for lib in pool}
+    for lib in sorted(pool):
         current = None
-        for m in by_lib[lib]:
+        judged = 0
+        by_lib[lib] = []
+        for m in pool[lib]:
+            if args.n and judged >= args.n:
+                break
+            by_lib[lib].append(m)
             r = runners["cpp" if m.path.endswith(".cpp") else "py"]
             if current and current != m.path:
                 r.restore(current)
@@ -600,11 +617,13 @@ def main(argv=None):
             finally:
                 r.restore(m.path)
             m.seconds = time.monotonic() - t0
-            reason = equiv.get((m.path, m.after.strip()))
+            reason = equivalent_reason(equiv, m)
             if m.status == "survived" and reason:
                 m.status, m.detail = "equivalent", "kept list: " + reason
             done += 1
-            log("[%d/%d] %s %s:%d %s (%.0f s)%s" % (done, total, m.status, m.path, m.line, m.detail[:90], m.seconds,
+            judged += m.status in ("killed", "timeout", "survived")
+            log("[%d, %s %d judged] %s %s:%d %s (%.0f s)%s" % (done, lib, judged, m.status, m.path, m.line,
+                                                            m.detail[:90], m.seconds,
                                                     "" if m.status != "survived" else "\n    - %s\n    + %s" % (
                                                         m.before.strip()[:120], m.after.strip()[:120])))
         if current:

@@ -38,6 +38,7 @@ def test_cost_model_reads_thumb2_mnemonics():
     assert cost("pop", "{r4, r5, r6, pc}", False) == (5, 5)    # 1 + N
     assert cost("ldmia.w", "r3!, {r0-r3}", False) == (5, 5)
     assert cost("umull", "r0, r1, r2, r3", False) == (3, 5)
+    assert cost("umlal", "r0, r1, r2, r3", False) == (4, 7)
     assert cost("udiv", "r0, r1, r2", False) == (2, 12)
     assert cost("ittt", "eq", False) == (0, 1)
     assert cost("bne.n", "80c4", False) == (1, 1)              # the refill is added per taken branch
@@ -126,6 +127,29 @@ def test_cost_model_gives_the_known_cycles_of_instruction_sequences(sequences):
     assert run("lit") == (4, 5, 9, 0, 1)
     # UDIV 2..12 cycles: 4 of them 8 low, 48 high
     assert run("div", r1=1000, r2=7) == (4, 8, 48, 0, 0)
+
+
+def test_report_lines_say_the_figures():
+    # a worst cycle of 8 400 high-bound cycles is 10.0 % of 84 MHz at 1 kHz
+    worst = m3emu.Call("cycle", 7, "smooth", 3000, 4200, 6300, 8400, 120, 30, 900, 0)
+    cyc = {"worst": worst, "n": 100, "fast_reads": 100, "instr_mean": 2500.4, "instr_max": 3000, "lo_mean": 3000,
+           "sim_mean": 4000, "hi_mean": 6000, "cpi_lo": 1.2, "cpi_sim": 1.6, "cpi_hi": 2.4, "stack_max": 512,
+           "loop_stack_max": 1024, "sync_writes": 100, "reads": 100, "goal_changes": 98}
+    prof = [(150000, "dxl::Master::poll(unsigned int)"), (50000, "traj_sample")]
+    long_call = m3emu.Call("loop", 3, "upload+commit", 84000, 84000, 168000, 252000, 0, 0, 700, 0)
+    up = {"waypoints": 40, "bytes": 1234, "loops": 56, "longest_by_phase": [("upload+commit", long_call)],
+          "loop_stack": 700, "cycle_stack": 500}
+    lines = m3emu.report_lines(cyc, prof, up)
+    assert lines[0] == "control_cycle: 100 cycles counted (phase smooth), Fast Sync Read read"
+    assert lines[3] == ("  worst cycle (#7): 3000 instructions, 4200 / 6300 / 8400 cycles, 120 taken branches, "
+                        "30 flash data reads")
+    assert lines[4] == ("  CPI 1.20 / 1.60 / 2.40; worst share of 84 MHz at 1 kHz 5.0 / 7.5 / 10.0 % "
+                        "(budget 8400 cycles)")
+    assert "       1500  75.0 %  dxl::Master::poll(unsigned int)" in lines   # per cycle, share of all
+    assert "        500  25.0 %  traj_sample" in lines
+    assert "upload of 40 waypoints (1234 B), commit, run, stop: 56 loop() calls" in lines
+    assert "  longest loop() in upload+commit:      84000 instructions, 1.00 / 2.00 / 3.00 ms (call #3)" in lines
+    assert lines[-1] == "  stack high-water: loop() 700 B, control_cycle 500 B during it"
 
 
 def test_control_cycles_counted_on_a_healthy_chain(elf):
