@@ -71,3 +71,12 @@ TEST(TextBuf, NoBufferMakesEveryAppendANoOp) {
 }
 
 }  // namespace
+
+// add(NULL) adds nothing (text_buf.h), and the text goes on after it.
+TEST(TextBuf, AddOfANullStringAddsNothing) {
+  char buf[16];
+  TextBuf t(buf, sizeof buf);
+  t.add("a").add(static_cast<const char*>(nullptr)).add("b");
+  EXPECT_STREQ(buf, "ab");
+  EXPECT_FALSE(t.overflow());
+}

@@ -14,6 +14,7 @@
 #include "crypto_ct.h"
 #include "crypto_hmac.h"
 #include "crypto_sha256.h"
+#include "crypto_wipe.h"
 
 using namespace crypto;
 
@@ -238,4 +239,15 @@ TEST(HmacSha256, KeyClearingIsInTheMachineCode) {
   for (size_t at = dis.find("<_ZN6crypto4wipeEPv"); at != std::string::npos; at = dis.find("<_ZN6crypto4wipeEPv", at + 1))
     ++wipes;
   EXPECT_GE(wipes, 3) << "hmac_sha256 no longer clears k, pad and inner:\n" << dis;
+}
+
+// wipe() zeroes every byte it is given and nothing beyond (make mutants: a
+// loop that never ran left key material in place and no test saw it).
+TEST(Wipe, ZeroesExactlyTheBytesGiven) {
+  uint8_t b[40];
+  memset(b, 0xA5, sizeof b);
+  crypto::wipe(b + 4, 32);
+  for (size_t i = 0; i < sizeof b; ++i) EXPECT_EQ(b[i], (i >= 4 && i < 36) ? 0 : 0xA5) << i;
+  crypto::wipe(b, 0);  // nothing to do
+  EXPECT_EQ(b[0], 0xA5);
 }
