@@ -80,3 +80,10 @@ TEST(TextBuf, AddOfANullStringAddsNothing) {
   EXPECT_STREQ(buf, "ab");
   EXPECT_FALSE(t.overflow());
 }
+
+TEST(TextBuf, AddCleanOfANullStringAddsNothing) {
+  char buf[16];
+  TextBuf t(buf, sizeof buf);
+  t.add("a").add_clean(nullptr, 5).add("b");
+  EXPECT_STREQ(buf, "ab");
+}
