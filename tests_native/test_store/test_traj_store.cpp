@@ -577,6 +577,24 @@ TEST_P(StoreTest, AbortMidCommitDropsTheNewSlotAndFreesTheReader) {
   EXPECT_EQ(body(300, 1), loaded(store, "PUSH")) << "the reader is free, the old version whole";
 }
 
+// Only the file being loaded is protected: another one is deleted as usual.
+TEST_P(StoreTest, WhileOneFileIsLoadedAnotherCanBeDeleted) {
+  ASSERT_TRUE(upload(store, "PUSH", body(3000, 1), sink, &msg)) << msg;
+  ASSERT_TRUE(upload(store, "OTHER", body(300, 2), sink, &msg)) << msg;
+  SliceSink run;
+  ASSERT_TRUE(store.load_begin("push", run, err, sizeof err)) << err;
+  ASSERT_EQ(TrajStore::STEP_MORE, store.load_step(err, sizeof err));
+  ASSERT_TRUE(store.loading());
+  EXPECT_TRUE(store.remove("OTHER", err, sizeof err)) << err;
+  StoreEntry e;
+  EXPECT_FALSE(store.find("OTHER", &e));
+  TrajStore::Step r;
+  while ((r = store.load_step(err, sizeof err)) == TrajStore::STEP_MORE) {
+  }
+  EXPECT_EQ(TrajStore::STEP_DONE, r) << err;
+  EXPECT_EQ(body(3000, 1), run.data);
+}
+
 TEST_P(StoreTest, OneReaderAtATimeAndNoDeleteOfTheFileBeingLoaded) {
   ASSERT_TRUE(upload(store, "PUSH", body(3000, 1), sink, &msg)) << msg;
   SliceSink run;

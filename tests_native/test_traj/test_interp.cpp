@@ -447,6 +447,19 @@ TEST(Interp, FloatOnlyChannelTakesItsOwnSegmentsCubic) {
   EXPECT_GT(out[1], 2500);
 }
 
+// The cubic of the last waypoint (no segment after it) is the constant of its goal.
+TEST(Interp, SegmentCubicAtTheLastWaypointIsItsGoal) {
+  example(&g_t);
+  for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
+    float k[4] = {7, 7, 7, 7};
+    traj_segment_cubic(g_t, 2, ch, k);
+    EXPECT_EQ(k[0], (float)g_t.wp[2].goal[ch]) << int(ch);
+    EXPECT_EQ(k[1], 0.0f);
+    EXPECT_EQ(k[2], 0.0f);
+    EXPECT_EQ(k[3], 0.0f);
+  }
+}
+
 // The scale of s is the exact floor(2^(29 + shift) / h) for every length a
 // segment can have, and dt * inv_q >> shift stays within 1.5 units of dt 2^29 / h.
 TEST(Interp, SScaleIsTheExactQuotient) {

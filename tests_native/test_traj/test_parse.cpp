@@ -208,6 +208,9 @@ TEST(Parse, NanOrInfTimeIsABadTimeNotAKeyword) {
     const std::string named = "time '" + std::string(w) + "' is not a number";
     expect_error(file(h, "0 2048 2048 2048 1\n" + std::string(w) + " 2048 2048 2048 1\n"), 6, {named.c_str()});
   }
+  // a field longer than 12 characters is quoted cut, with "..."
+  expect_error(file(std::string("abcdefghijklmnop 1\n") + kHeader, kData), 2,
+               {"unknown keyword", "'abcdefghijkl...'"});
   // words that only start like them are still unknown keywords
   expect_error(file(std::string("info 1\n") + kHeader, kData), 2, {"unknown keyword", "'info'"});
   expect_error(file(std::string("nano 1\n") + kHeader, kData), 2, {"unknown keyword", "'nano'"});
