@@ -24,8 +24,9 @@ host_tools/ copied, the rest linked), never to the work tree:
           library's test_<lib>) are relinked and run. A mutant that does not
           compile is `invalid`; one whose object code (debug info stripped)
           is the original's is `equivalent` (the compiler proves it).
-  Python  the host_tools/tests files that import the module run under
-          pytest (-x), no bytecode written.
+  Python  the host_tools/tests files that import the module, or that run a
+          host tool (host_tools/NAME.py) importing it, run under pytest (-x),
+          no bytecode written.
 
 A mutant is `killed` when a test fails, `timeout` when the tests take longer
 than F x their unmutated time + 10 s (a hang counts as detected), `survived`
@@ -427,14 +428,24 @@ class PyRunner(object):
         self.env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
 
     def tests_for(self, path):
-        """host_tools/tests files that import the module (perseus.X or from perseus(.pkg) import X)."""
+        """host_tools/tests files that import the module (perseus.X or from perseus(.pkg) import X),
+        and those that run a host tool (host_tools/NAME.py) importing it: the files naming NAME."""
         mod = os.path.splitext(path[len("host_tools/"):])[0].replace("/", ".")   # perseus.x or perseus.pkg.x
         parent, name = mod.rsplit(".", 1)
         rx = re.compile(r"(\b%s\b)|(from\s+%s\s+import\s+[^\n]*\b%s\b)" % (re.escape(mod), re.escape(parent),
                                                                          re.escape(name)))
+        tools = [n[:-3] for n in os.listdir(os.path.join(TOP, "host_tools"))
+                 if n.endswith(".py") and rx.search(open(os.path.join(TOP, "host_tools", n)).read())]
+        by_tool = re.compile(r"\b(%s)\b" % "|".join(re.escape(t) for t in tools)) if tools else None
         tdir = os.path.join(TOP, "host_tools", "tests")
-        return sorted("host_tools/tests/" + n for n in os.listdir(tdir)
-                      if n.startswith("test_") and n.endswith(".py") and rx.search(open(os.path.join(tdir, n)).read()))
+        out = []
+        for n in sorted(os.listdir(tdir)):
+            if not (n.startswith("test_") and n.endswith(".py")):
+                continue
+            text = open(os.path.join(tdir, n)).read()
+            if rx.search(text) or (by_tool and by_tool.search(text)):
+                out.append("host_tools/tests/" + n)
+        return out
 
     def pytest(self, tests, timeout):
         return run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider"] + tests, timeout=timeout,

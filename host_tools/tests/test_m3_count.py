@@ -201,6 +201,17 @@ def test_flash_reads_are_found_from_each_loads_registers():
     assert la(0x80000, "ldrbne.w", "r3, [r1, #1]!")[8] == 1         # ne
 
 
+def test_load_descriptor_packs_every_field_where_m3hook_reads_it():
+    # m3hook.c: kind bits 0-1, base 2-5, index 6-9, shift 10-11, cond 12-15,
+    # post 16, words 17-21, decrement 22; the immediate beside it
+    d = (m3emu.LD_REG, 9, 3, 2, -8, True, 17, True, 11)
+    word, imm = m3emu.pack_load(d)
+    fields = (word & 3, (word >> 2) & 0xF, (word >> 6) & 0xF, (word >> 10) & 3, (word >> 12) & 0xF,
+              (word >> 16) & 1, (word >> 17) & 0x1F, (word >> 22) & 1)
+    assert fields == (m3emu.LD_REG, 9, 3, 2, 11, 1, 17, 1) and imm == -8
+    assert word >> 23 == 0
+
+
 def test_sync_read_fallback_is_counted(elf):
     b, _ = m3emu.measure_cycles(elf, cycles=20, servo_firmware=44, profile=False, warmup=100)
     c = m3emu.cycle_figures(b)
