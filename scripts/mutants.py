@@ -163,8 +163,8 @@ def prepare_copy(out):
     os.makedirs(src, exist_ok=True)
     for name in ("firmware", "host_tools"):
         sync_tree(os.path.join(TOP, name), os.path.join(src, name))
-    for name in ("CMakeLists.txt", "tests_native", "tests_hil_sim", "scripts", "pytest.ini", "requirements.txt",
-                 "docs"):
+    for name in ("CMakeLists.txt", "Makefile", "README.md", "platformio.ini", "tests_native", "tests_hil_sim",
+                 "scripts", "pytest.ini", "requirements.txt", "docs"):
         link = os.path.join(src, name)
         if not os.path.lexists(link) and os.path.exists(os.path.join(TOP, name)):
             os.symlink(os.path.join(TOP, name), link)
