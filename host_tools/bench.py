@@ -13,7 +13,8 @@ references are independent of the firmware under test:
 
   rate    control-cycle rate at each baud (control_hz asked at 1000, the
           firmware lowers it to Chain::max_rate_hz) against the bus limit
-          from the bytes the emulator saw per cycle and the Return Delay Time
+          from the Protocol 2.0 packet layouts and the servo count
+          (bus_limit_hz; the bytes the emulator saw are shown beside)
   smooth  the push maneuver: stops; duration from the emulator's record
           against the plan; largest / RMS error of the present position
           against the trajectory file's own curve; RMS jerk (step mode beside)
