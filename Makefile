@@ -7,7 +7,7 @@ BUILD  := build/native
 M3     := build/m3
 ASAN   := build/asan
 
-.PHONY: all deps native m3 due due-sim test test-native test-asan test-fuzz test-python check-deps sim bench bench-full clean
+.PHONY: all deps native m3 due due-sim test test-native test-asan test-fuzz test-python check-deps sim bench bench-full mutants clean
 
 all: native
 
@@ -74,15 +74,27 @@ test: test-native test-asan m3 test-fuzz test-python check-deps
 sim: native
 	$(PY) host_tools/sim_run.py --build $(BUILD)
 
-# make bench [CAMPAIGN=N] [SOAK=N] [BENCH_ARGS=...]; bench-full is the 200-run
-# fault campaign and the 500-run soak on top (docs/performance.md)
+# make bench [CAMPAIGN=N] [SOAK=N] [FUZZ=S] [BENCH_ARGS=...]; bench-full is the
+# 200-run fault campaign, the 500-run soak and 120 s per fuzz target on top
+# (docs/performance.md). Exit status 1 on any FAIL; BENCH_ARGS=--strict: on any MISS too.
 CAMPAIGN ?= 20
 SOAK     ?= 0
+FUZZ     ?= 10
 bench: native
-	$(PY) tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) $(BENCH_ARGS)
+	$(PY) tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) --fuzz-seconds $(FUZZ) $(BENCH_ARGS)
 
 bench-full: native
-	$(PY) tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 $(BENCH_ARGS)
+	$(PY) tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 --fuzz-seconds 120 $(BENCH_ARGS)
+
+# make mutants [LIB=firmware/lib/traj ...] [BASE=commit] [SEED=1] [N=150]: mutation
+# testing of firmware/lib and host_tools/perseus (scripts/mutants.py, docs/testing.md);
+# N mutants sampled per library (0: all), only lines changed since BASE if given.
+# Not part of make test: 150 C++ mutants take about an hour on two shared cores.
+SEED ?= 1
+N    ?= 150
+mutants: deps
+	nice -n 10 $(PY) scripts/mutants.py --seed $(SEED) -n $(N) $(if $(BASE),--base $(BASE)) \
+	  $(foreach l,$(LIB),--lib $(l))
 
 clean:
 	rm -rf build

@@ -3,7 +3,7 @@
 
   bench.py [--build build/native] [--out bench_out] [--repeat 3]
            [--only rate,smooth,stop,upload,m3cpu,m3] [--bauds 57600,1000000,...]
-           [--no-fuzz] [--fuzz-seconds 120] [--campaign-runs 20] [--soak N]
+           [--no-fuzz] [--fuzz-seconds 10] [--campaign-runs 20] [--soak N]
            [--doc docs/performance.md] [--strict]
 
 Every figure is measured on the real firmware (perseus-native) against the
@@ -13,7 +13,8 @@ references are independent of the firmware under test:
 
   rate    control-cycle rate at each baud (control_hz asked at 1000, the
           firmware lowers it to Chain::max_rate_hz) against the bus limit
-          from the bytes the emulator saw per cycle and the Return Delay Time
+          from the Protocol 2.0 packet layouts and the servo count
+          (bus_limit_hz; the bytes the emulator saw are shown beside)
   smooth  the push maneuver: stops; duration from the emulator's record
           against the plan; largest / RMS error of the present position
           against the trajectory file's own curve; RMS jerk (step mode beside)
@@ -23,7 +24,7 @@ references are independent of the firmware under test:
           the upload timed over the USB console on a pseudo-terminal paced at
           115 200 baud against the bytes' own time on that line
   m3cpu   App::control_cycle counted in Thumb-2 instructions: the Due
-          build's flags, the unicorn ARM emulator (host_tools/m3_count.py):
+          build's flags, the unicorn ARM emulator (tools/m3_count.py):
           worst control cycle in M3 cycles, longest loop() call with the
           largest upload, stacks
   m3      flash and RAM of the Cortex-M3 image (scripts/m3_image.sh)
@@ -33,15 +34,17 @@ references are independent of the firmware under test:
           limit, or the 1 kHz asked where the bus carries more
   busread bytes per cycle and the bus limit of the periodic exchange with
           Sync Read and with Fast Sync Read, at 57 600, 1 M, 2 M and 3 M
-  fuzz    scripts/fuzz.sh SECONDS, if present (--no-fuzz skips it)
+  fuzz    scripts/fuzz.sh SECONDS, if present (--no-fuzz skips it): SECONDS per
+          target (default 10; six targets, so about a minute with the build)
   campaign  tests_hil_sim/campaign.py --runs N (--campaign-runs; 200 = the full campaign)
   soak    tests_hil_sim/campaign.py --soak N (--soak; 500 = the full soak)
 
 Verdicts: ok, MISS (a performance target missed), FAIL (the measurement did
 not run, read zero where zero cannot be a measurement, or a correctness
 check broke: an undetected fault, a campaign problem, an inconclusive run, a
-soak run that did not finish, a fuzz crash). Exit status: 1 on any FAIL (and
-with --strict on a MISS), 2 bad flags, else 0. The table's heading names the
+soak run that did not finish, a fuzz crash; a part that raised is a FAIL of
+its own). Exit status: 1 on any FAIL (and with --strict on any MISS), 2 bad
+flags, else 0; the closing line counts the ok, MISS and FAIL verdicts. The table's heading names the
 commit, the machine and the load; it is also written to OUT/table.md, and
 with --doc into docs/performance.md. docs/performance.md explains each figure,
 where each target comes from, and what limits it.
@@ -197,7 +200,7 @@ def print_table(rows, failures):
     print()
 
 
-TABLE_BEGIN = "<!-- bench table: written by host_tools/bench.py --doc; do not edit by hand -->"
+TABLE_BEGIN = "<!-- bench table: written by tools/bench.py --doc; do not edit by hand -->"
 TABLE_END = "<!-- end of bench table -->"
 
 
@@ -270,7 +273,7 @@ def dense_trajectory(n=1000, step_ms=20, name="UP1000"):
 
 
 def ptrj_bytes(traj):
-    return trj.write_ptrj(traj, comments=["benchmark trajectory, host_tools/bench.py"]).encode()
+    return trj.write_ptrj(traj, comments=["benchmark trajectory, tools/bench.py"]).encode()
 
 
 # --- the rig ---------------------------------------------------------------------
@@ -337,6 +340,8 @@ def rate_once(binary, work, baud, window_s=3.0):
     traj = swing_trajectory(int((window_s + 3.0) * 1000))
     try:
         start_rig(r)
+        # the read the servos offer: Fast Sync Read from firmware 45 (e-manual)
+        fw_min = min(r.chain.actuator(i).read("firmware_version") for i in r.ids)
         link = r.link()
         link.upload("BENCH", ptrj_bytes(traj), timeout=30)
         link.command("run BENCH smooth", timeout=10)
@@ -373,8 +378,13 @@ def rate_once(binary, work, baud, window_s=3.0):
     rdt_us = 0.0    # return_delay_us = 0 on the card (the firmware writes it to every actuator)
     per_cycle_bits = 10.0 * (b_out + b_in) / n
     replies_per_cycle = sum(1 for x in reps if lo <= float(x["t_wire"]) < hi) / float(n)
-    limit_hz = 1.0 / (per_cycle_bits / baud + replies_per_cycle * rdt_us * 1e-6)
-    return {"baud": baud, "rate_hz": rate_hz, "achieved_hz": n / (hi - lo), "median_hz": median_hz,
+    # the target's bus limit from the packet layouts and the servo count, for the
+    # read the chain's servos offer (Fast Sync Read from firmware 45): not from
+    # the bytes the firmware sent; those give the wire figure beside it
+    read = "fast" if fw_min >= 45 else "sync"
+    limit_hz = bus_limit_hz(baud, read, servos=len(r.ids), rdt_us=rdt_us)
+    wire_hz = 1.0 / (per_cycle_bits / baud + replies_per_cycle * rdt_us * 1e-6)
+    return {"read": read, "wire_limit_hz": wire_hz,"baud": baud, "rate_hz": rate_hz, "achieved_hz": n / (hi - lo), "median_hz": median_hz,
             "fw_exchange_hz": d_exch / (t1 - t0), "cycles_hz": d_cyc / (t1 - t0), "busy": d_busy,
             "bytes_out": b_out / float(n), "bytes_in": b_in / float(n), "writes_per_cycle": writes / float(n),
             "late_us": 1e6 * statistics.median(late) if late else 0.0,
@@ -395,9 +405,11 @@ def bench_rate(binary, work, bauds, repeat):
         ach, lim, typ = med("achieved_hz"), med("limit_hz"), med("median_hz")
         fw = runs[0]["rate_hz"]
         label = "%g M" % (baud / 1e6) if baud >= 1000000 else "%d" % baud
-        note = "firmware rate %d Hz (%.0f %% of the limit); median cycle %.0f Hz; %.0f+%.0f B/cycle, " \
+        note = "firmware rate %d Hz (%.0f %% of the limit); median cycle %.0f Hz; bus limit from the %s " \
+               "packet layouts; %.0f+%.0f B/cycle on the wire (%.0f Hz at those bytes), " \
                "%.2f goal writes/cycle, %d busy cycles, emulator replies %.0f us late (median)" % (
-                   fw, 100.0 * fw / lim, typ, med("bytes_out"), med("bytes_in"), med("writes_per_cycle"),
+                   fw, 100.0 * fw / lim, typ, "Fast Sync Read" if runs[0]["read"] == "fast" else "Sync Read",
+                   med("bytes_out"), med("bytes_in"), med("wire_limit_hz"), med("writes_per_cycle"),
                    int(med("busy")), med("late_us"))
         rows.append(Row("exchange rate @ %s baud (Python rig, host timing)" % label, ach, "Hz", lim, "min" if baud == 1000000 else "info",
                         note, "%.0f"))
@@ -824,26 +836,52 @@ def bench_m3(work):
                 "%.1f")]
 
 
-def bench_bus_read(bauds=(57600, 1000000, 2000000, 3000000), rdt_us=0, servos=4, goal=4, feedback=10):
-    """The periodic exchange's bytes and bus limit with Sync Read and with Fast
-    Sync Read, from the packet layouts (the same sums as Chain::exchange_*,
-    checked against the fake bus in tests_native/test_chain/test_chain_budget).
-    Out: Sync Write of the goals (10 + 4 + n * (1 + goal)) and the read request
-    (10 + 4 + n), the same for both reads. In: the feedback block (current,
-    velocity, position: 10 B at 126), as n status packets of 11 + feedback, or
-    one Fast Sync Read packet of 8 + n * (feedback + 4). RDT rdt_us each."""
+# The bus limit of the periodic exchange, from the Protocol 2.0 packet layouts
+# (e-manual; /work/shared/spec/dynamixel-xh430.md "Packets") and the servo count
+# alone, never from the bytes the firmware put on the wire:
+#   instruction  FF FF FD 00 | ID | LEN(2) | INST | params | CRC(2)   10 + params
+#   status       FF FF FD 00 | ID | LEN(2) | 0x55 | ERR | params | CRC(2)   11 + params
+#   Sync Write   params ADDR(2) LEN(2), then per servo ID + data
+#   Sync Read    params ADDR(2) LEN(2) ID x n; n status packets of the block
+#   Fast Sync Read  the same request; one status packet whose header (8 bytes:
+#                FF FF FD 00 FE LEN(2) 0x55) is followed per servo by ERR ID data CRC(2)
+# Byte stuffing is left out (FF FF FD inside a packet: rare, and never in a goal of 0..4095).
+GOAL_BYTES = 4          # Goal Position (116, 4 bytes)
+FEEDBACK_BYTES = 10     # Present Current (126, 2), Velocity (128, 4), Position (132, 4): one block
+BUS_SERVOS = 4          # R0, R1, R2 and the gripper
+
+
+def exchange_bytes(read, servos=BUS_SERVOS, goal=GOAL_BYTES, feedback=FEEDBACK_BYTES):
+    """(out, in) bytes of one periodic exchange: the Sync Write of the goals and
+    the read request out; the replies in. read: 'sync' or 'fast'."""
+    if read not in ("sync", "fast"):
+        raise ValueError("read must be 'sync' or 'fast', got %r" % (read,))
     out = (10 + 4 + servos * (1 + goal)) + (10 + 4 + servos)
-    reads = (("sync read", servos * (11 + feedback)), ("fast sync read", 8 + servos * (feedback + 4)))
+    inb = servos * (11 + feedback) if read == "sync" else 8 + servos * (4 + feedback)
+    return out, inb
+
+
+def bus_limit_hz(baud, read, servos=BUS_SERVOS, rdt_us=0.0, goal=GOAL_BYTES, feedback=FEEDBACK_BYTES):
+    """Exchanges per second the bus carries at most: 10 bit times a byte, each
+    reply (or Fast Sync Read section) after the Return Delay Time rdt_us."""
+    out, inb = exchange_bytes(read, servos, goal, feedback)
+    return 1.0 / ((out + inb) * 10.0 / baud + servos * rdt_us * 1e-6)
+
+
+def bench_bus_read(bauds=(57600, 1000000, 2000000, 3000000), rdt_us=0, servos=BUS_SERVOS, goal=GOAL_BYTES,
+                   feedback=FEEDBACK_BYTES):
+    """The periodic exchange's bytes and bus limit with Sync Read and with Fast
+    Sync Read, from the packet layouts (exchange_bytes; the same sums as
+    Chain::exchange_*, checked against the fake bus in
+    tests_native/test_chain/test_chain_budget). RDT rdt_us each."""
     rows = []
-    for name, inb in reads:
+    for read, name in (("sync", "sync read"), ("fast", "fast sync read")):
+        out, inb = exchange_bytes(read, servos, goal, feedback)
         rows.append(Row("exchange bytes/cycle, %s" % name, out + inb, "B", None, "info",
                         "%d out + %d in, %d servos x %d B of feedback" % (out, inb, servos, feedback), "%d"))
     for baud in bauds:
         label = "%g M" % (baud / 1e6) if baud >= 1000000 else str(baud)
-        limits = []
-        for name, inb in reads:
-            t_us = (out + inb) * 10 * 1e6 / baud + servos * rdt_us
-            limits.append(1e6 / t_us)
+        limits = [bus_limit_hz(baud, read, servos, rdt_us, goal, feedback) for read in ("sync", "fast")]
         rows.append(Row("bus limit @ %s baud, sync read" % label, limits[0], "Hz", None, "info",
                         "wire time only, RDT %d us" % rdt_us, "%.0f"))
         rows.append(Row("bus limit @ %s baud, fast sync read" % label, limits[1], "Hz", limits[0], "info",
@@ -979,7 +1017,9 @@ def main(argv=None):
     p.add_argument("--only", default=",".join(ALL_PARTS), help="comma list of: " + ",".join(ALL_PARTS))
     p.add_argument("--bauds", default=",".join(str(b) for b in DEFAULT_BAUDS), help="bauds of the rate figure")
     p.add_argument("--no-fuzz", action="store_true", help="skip scripts/fuzz.sh")
-    p.add_argument("--fuzz-seconds", type=int, default=120, help="seconds per fuzz target (default 120)")
+    p.add_argument("--fuzz-seconds", type=int, default=10,
+                   help="seconds per fuzz target (default 10: about a minute for the six targets; "
+                        "120 is the long run, about 12 minutes)")
     p.add_argument("--campaign-runs", type=int, default=20, help="fault campaign runs (0 skips it; default 20; "
                                                                     "the full campaign is 200)")
     p.add_argument("--soak", type=int, default=0, metavar="N", help="soak runs (default 0: none; the full soak is 500)")
@@ -1074,17 +1114,30 @@ def main(argv=None):
         write_doc(a.doc, table)
         log("table written into %s" % a.doc)
     print("bench: %.0f s in all; records and work files in %s" % (time.monotonic() - started, work))
-    # a measurement that did not run, read zero, or a correctness check that
-    # broke is a failure; a missed performance target only with --strict
     failed = [r for r in rows if r.verdict == "FAIL"]
-    missed = [r for r in rows if r.verdict == "MISS"]
     for r in failed:
         log("FAILED: %s: %s" % (r.figure, "-" if r.value is None else r.fmt % r.value))
-    if failures or failed:
-        return 1
-    if a.strict and missed:
-        return 1
-    return 0
+    rc = exit_status(rows, failures, a.strict)
+    print(closing_line(rows, failures, a.strict, rc))
+    return rc
+
+
+def verdict_counts(rows, failures):
+    """(ok, MISS, FAIL): rows by verdict, a part that raised counted as one FAIL."""
+    v = [r.verdict for r in rows]
+    return v.count("ok"), v.count("MISS"), v.count("FAIL") + len(failures)
+
+
+def exit_status(rows, failures, strict):
+    """1 on any FAIL (a row, or a part that raised), and with strict on any MISS; else 0."""
+    _, missed, failed = verdict_counts(rows, failures)
+    return 1 if failed or (strict and missed) else 0
+
+
+def closing_line(rows, failures, strict, rc):
+    ok, missed, failed = verdict_counts(rows, failures)
+    return "bench: %d ok, %d MISS, %d FAIL%s; exit %d" % (
+        ok, missed, failed, "" if strict or not missed else " (a MISS fails only with --strict)", rc)
 
 
 if __name__ == "__main__":

@@ -401,6 +401,16 @@ TEST_P(StoreRecordFault, CommitRecordWhoseOnlyFaultIsItsSequence) {
   expect_older_current("commit record sequence");
 }
 
+// The commit record's content CRC is one bit off from the header's, its own
+// CRC checks: header and commit disagree on the content, so the slot is not
+// committed (issue 25: a compare of 8 bytes instead of 12 left the CRC out).
+TEST_P(StoreRecordFault, CommitRecordWhoseOnlyFaultIsItsContentCrc) {
+  std::string raw = two_committed_slots();
+  raw.replace(raw.size() - 20, 20, store_record(raw.substr(raw.size() - 20, 4), 2, 250, ref_crc32(v2) ^ 1u));
+  card->write("TRAJ/PUSH.T1", raw);
+  expect_older_current("commit record content CRC");
+}
+
 TEST_P(StoreRecordFault, SequenceChangedWithoutItsCrc) {
   std::string raw = two_committed_slots();
   put_le32(raw, raw.size() - 16, 7);  // the CRC no longer checks
@@ -565,6 +575,24 @@ TEST_P(StoreTest, AbortMidCommitDropsTheNewSlotAndFreesTheReader) {
   EXPECT_FALSE(store.committing());
   EXPECT_FALSE(store.uploading());
   EXPECT_EQ(body(300, 1), loaded(store, "PUSH")) << "the reader is free, the old version whole";
+}
+
+// Only the file being loaded is protected: another one is deleted as usual.
+TEST_P(StoreTest, WhileOneFileIsLoadedAnotherCanBeDeleted) {
+  ASSERT_TRUE(upload(store, "PUSH", body(3000, 1), sink, &msg)) << msg;
+  ASSERT_TRUE(upload(store, "OTHER", body(300, 2), sink, &msg)) << msg;
+  SliceSink run;
+  ASSERT_TRUE(store.load_begin("push", run, err, sizeof err)) << err;
+  ASSERT_EQ(TrajStore::STEP_MORE, store.load_step(err, sizeof err));
+  ASSERT_TRUE(store.loading());
+  EXPECT_TRUE(store.remove("OTHER", err, sizeof err)) << err;
+  StoreEntry e;
+  EXPECT_FALSE(store.find("OTHER", &e));
+  TrajStore::Step r;
+  while ((r = store.load_step(err, sizeof err)) == TrajStore::STEP_MORE) {
+  }
+  EXPECT_EQ(TrajStore::STEP_DONE, r) << err;
+  EXPECT_EQ(body(3000, 1), run.data);
 }
 
 TEST_P(StoreTest, OneReaderAtATimeAndNoDeleteOfTheFileBeingLoaded) {
