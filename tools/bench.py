@@ -38,6 +38,9 @@ references are independent of the firmware under test:
           target (default 10; six targets, so about a minute with the build)
   campaign  tests_hil_sim/campaign.py --runs N (--campaign-runs; 200 = the full campaign)
   soak    tests_hil_sim/campaign.py --soak N (--soak; 500 = the full soak)
+  stopcrowd  the stop property (tests_hil_sim/test_loop_stop_property.py) for
+          --stop-rounds rounds (default 10; make test runs 2): 16 hostile
+          clients, the operator's session, upload, run and UDP stop each round
 
 Verdicts: ok, MISS (a performance target missed), FAIL (the measurement did
 not run, read zero where zero cannot be a measurement, or a correctness
@@ -73,7 +76,7 @@ from perseus import trajectory as trj  # noqa: E402
 import sim_run  # noqa: E402  (analyse, read_record, goal_writes, crossing)
 import simclock_rig  # noqa: E402  (the simulated-clock rig: part simrate)
 
-ALL_PARTS = ("rate", "simrate", "smooth", "stop", "upload", "m3cpu", "m3", "busread", "dynamics")
+ALL_PARTS = ("rate", "simrate", "smooth", "stop", "stopcrowd", "upload", "m3cpu", "m3", "busread", "dynamics")
 DEFAULT_BAUDS = (57600, 1000000, 2000000, 4500000)
 # bus_baud values PERSEUS.CFG accepts; others (4 M, 4.5 M) go by perseus-native --baud
 CFG_BAUDS = (9600, 57600, 115200, 1000000, 2000000, 3000000)
@@ -958,6 +961,22 @@ def run_campaign(build, work, runs):
     return rows, lines
 
 
+def bench_stop_crowd(rounds):
+    """The stop property for `rounds` rounds (a seed per run of the bench): every
+    round's UDP stop acknowledged within 1 s with 16 hostile clients at work."""
+    env = dict(os.environ, PERSEUS_STOP_ROUNDS=str(rounds),
+               PERSEUS_STOP_SEED=str(int(time.time()) % 100000))
+    t = time.monotonic()
+    p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                        os.path.join(ROOT, "tests_hil_sim", "test_loop_stop_property.py")],
+                       cwd=ROOT, env=env, capture_output=True, text=True, timeout=60 + 60 * rounds)
+    took = time.monotonic() - t
+    tail = (p.stdout.strip().splitlines() or ["(no output)"])[-1]
+    return [Row("stop with 16 hostile clients: failed rounds", 0 if p.returncode == 0 else rounds, "", 0, "must",
+                "%d rounds, seed %s, %.0f s: %s" % (rounds, env["PERSEUS_STOP_SEED"], took, tail), "%d",
+                positive=False)]
+
+
 def run_soak(build, work, runs):
     """The soak (campaign.run_soak): every run must finish, nothing may grow."""
     path = os.path.join(ROOT, "tests_hil_sim", "campaign.py")
@@ -1023,6 +1042,8 @@ def main(argv=None):
     p.add_argument("--campaign-runs", type=int, default=20, help="fault campaign runs (0 skips it; default 20; "
                                                                     "the full campaign is 200)")
     p.add_argument("--soak", type=int, default=0, metavar="N", help="soak runs (default 0: none; the full soak is 500)")
+    p.add_argument("--stop-rounds", type=int, default=10, metavar="N",
+                   help="rounds of the stop property in stopcrowd (default 10)")
     p.add_argument("--doc", metavar="MD", help="write the table into this Markdown file between its bench-table "
                                                "markers (docs/performance.md)")
     p.add_argument("--json", metavar="PATH", help="also write the rows as JSON ({\"rows\": [...]}; - for stdout)")
@@ -1051,6 +1072,7 @@ def main(argv=None):
             ("simrate", lambda: simclock_rig.bench_simrate(work, Row)),
             ("smooth", lambda: bench_smooth(binary, work, a.repeat)),
             ("stop", lambda: bench_stop(binary, work, max(5, a.repeat))),
+            ("stopcrowd", lambda: bench_stop_crowd(a.stop_rounds)),
             ("upload", lambda: bench_upload(binary, work, a.repeat)),
             ("m3cpu", lambda: bench_m3cpu()),
             ("m3", lambda: bench_m3(work)),
