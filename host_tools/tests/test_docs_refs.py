@@ -1,14 +1,14 @@
 """One trajectory extension (.ptj) throughout, and no reference to a file that
 does not exist (issue 24 §8: `.ptj`, `.ptrj` and `.TRJ` were all in use, and
-`maneuvers/wave.man` was named but never there). docs/performance.md and
-docs/robustness.md are being rewritten as reference apart from history and
-join this check then."""
+`maneuvers/wave.man` was named but never there). docs/history/ is the record
+of how things were, and may name what is gone."""
 import os
 import re
 import subprocess
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-PENDING = {"docs/performance.md", "docs/robustness.md"}
+def pending(f):
+    return f.startswith("docs/history/")
 OTHER_EXT = re.compile(r"[\w-]\.(ptrj|PTRJ|trj|TRJ)\b(?![.(\w])")   # a file name, not lu.trj.read
 PATH = re.compile(r"(?<![\w/.-])((?:host_tools|tools|scripts|docs|maneuvers|tests_native|tests_hil_sim|firmware)"
                   r"/[\w./-]*\w)")
@@ -20,7 +20,7 @@ def tracked():
 
 def texts():
     for f in tracked():
-        if f in PENDING or not f.endswith((".md", ".py", ".txt", ".ini", ".toml", ".cpp", ".h", ".sh")):
+        if pending(f) or not f.endswith((".md", ".py", ".txt", ".ini", ".toml", ".cpp", ".h", ".sh")):
             continue
         with open(os.path.join(ROOT, f), encoding="utf-8", errors="replace") as fh:
             yield f, fh.read()
