@@ -75,3 +75,23 @@ def test_wfi_sleeps_until_the_next_interrupt(tiny_elf):
     assert due.sleep_cycles > 0.99 * due.now     # nearly all of the time asleep
     assert due.clock.c.instr < 100 * ms          # and not executing
     assert word(due, 0x20070008) == 0
+
+
+def test_a_handler_starts_outside_the_it_block_it_interrupted(tiny_elf):
+    """The chip clears the IT state on exception entry and restores it from the stacked
+    xPSR on return. The virtual Due left it set: the Due image's SysTick_Handler, entered
+    while loop() was inside an IT block, skipped its first load and wrote to flash."""
+    from unicorn import arm_const as A
+    it_bits = (3 << 25) | (0x3F << 10)               # EPSR's IT/ICI state
+    due = boot(tiny_elf, 1)
+    due.run(max_s=0.01)
+    mu = due.mu
+    it_state = (0x2 << 25) | (0x2C << 10)           # inside an ITT block, two to go
+    mu.reg_write(A.UC_ARM_REG_XPSR, (1 << 24) | it_state)
+    sp = mu.reg_read(A.UC_ARM_REG_SP)
+    due.scs.pending.add(15)
+    assert due.scs.take_pending(mu)
+    assert mu.reg_read(A.UC_ARM_REG_XPSR) & it_bits == 0, "the handler runs under the IT condition"
+    frame = struct.unpack("<8I", due.mem_read(mu.reg_read(A.UC_ARM_REG_SP), 32))
+    assert frame[7] & it_bits == it_state      # kept for the return
+    assert mu.reg_read(A.UC_ARM_REG_SP) < sp

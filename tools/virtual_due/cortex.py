@@ -17,6 +17,7 @@ PENDSV_EXC = 14
 IRQ_BASE = 16
 N_IRQ = 45                  # SAM3X8E: peripheral ids 0..44
 EXC_RETURN_THREAD_MSP = 0xFFFFFFF9
+IT_BITS = (3 << 25) | (0x3F << 10)   # xPSR's IT/ICI state (EPSR)
 EXC_RETURN_HANDLER = 0xFFFFFFF1
 EXCP_EXCEPTION_EXIT = 8     # QEMU's exception number for a branch to EXC_RETURN
 PRIO_BITS_MASK = 0xF0       # the SAM3X implements 4 priority bits
@@ -122,6 +123,12 @@ class Scs(object):
         frame = [mu.reg_read(r) for r in _FRAME_REGS] + [pc & ~1, (xpsr & ~(1 << 9)) | (1 << 24) | (align << 7)]
         self.due.mem_write(sp, struct.pack("<8I", *frame))
         mu.reg_write(A.UC_ARM_REG_SP, sp)
+        # The handler starts outside any IT block, as on the chip (the stacked
+        # xPSR keeps the interrupted code's IT state for the return). Left set,
+        # a thread stopped inside an IT block made the handler's first
+        # instructions conditional: the Due image's SysTick_Handler skipped its
+        # first load and wrote to flash (make due-sim at 57 600 baud).
+        mu.reg_write(A.UC_ARM_REG_XPSR, xpsr & ~(IT_BITS | (1 << 9)))
         mu.reg_write(A.UC_ARM_REG_LR, EXC_RETURN_HANDLER if self.active else EXC_RETURN_THREAD_MSP)
         mu.reg_write(A.UC_ARM_REG_IPSR, e)
         vec = struct.unpack("<I", self.due.mem_read(self.vtor + 4 * e, 4))[0]
