@@ -112,6 +112,9 @@ const Check kTorqueOnChecks[] = {
 // to Profile Velocity (112..115), 107 bytes
 const uint16_t kVerifyFirst = 9;
 const uint16_t kVerifyLen = 115 - 9 + 1;
+// the read-back's reply in one of the master's chunks: the whole-packet path
+// takes it (byte by byte it was 14 k cycles of the control interrupt)
+static_assert(dxl::STATUS_OVERHEAD + kVerifyLen <= DXL_RX_CHUNK, "the read-back reply must fit DXL_RX_CHUNK");
 
 inline void checks_of(int32_t set, const Check** checks, uint8_t* n) {
   if (set == CHECKS_TORQUE_ON) {

@@ -32,11 +32,13 @@
 #endif
 
 // Bytes the master reads from the port per read() call while draining (on
-// the stack of the control interrupt). 96 holds a whole periodic exchange's
-// replies (Sync Read: 4 x 21 B, Fast Sync Read: 64 B), so the decoders'
-// whole-packet fast path (take_whole) sees every one of them in one piece.
+// the stack of the control interrupt). 128 holds a whole periodic exchange's
+// replies (Sync Read: 4 x 21 B, Fast Sync Read: 64 B) and the chain's
+// configuration read-back (107 parameters: 118 B), so the decoders'
+// whole-packet fast path (take_whole) sees every one of them in one piece;
+// byte by byte, the read-back cost 14 k cycles of the control interrupt.
 #ifndef DXL_RX_CHUNK
-#define DXL_RX_CHUNK 96
+#define DXL_RX_CHUNK 128
 #endif
 
 #endif
