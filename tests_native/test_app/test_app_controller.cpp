@@ -1,6 +1,7 @@
 // Issue 21 §3: the TCP session that started a run loses control without
 // giving it up (closed quiet, peer gone): the arm holds by default, runs on
 // with on_controller_lost = continue, and the event says which.
+#include "app_auth.h"
 #include "app_rig.h"
 #include "crypto_hmac.h"
 #include "link_text.h"
@@ -8,7 +9,6 @@
 namespace apptest {
 namespace {
 
-const char* const kKeyHex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f";
 
 // 30 waypoints 1 s apart: a long, slow swing of R0 (longer than the test looks).
 std::string long_file() {
@@ -27,19 +27,7 @@ class ControllerLost : public AppTest {
   Reply tcp(uint8_t slot, const std::string& line) {
     return rig.command_on(rig.board.tcp[slot], *rig.tcp[slot], line);
   }
-  void tcp_auth(uint8_t slot) {
-    rig.connect(slot);
-    Reply ch = tcp(slot, "auth");
-    ASSERT_TRUE(starts(ch.final_line, "ok challenge ")) << ch.final_line;
-    std::string hex = ch.final_line.substr(13);
-    uint8_t key[32], nonce[32], mac[32];
-    ASSERT_TRUE(hostlink::hex_decode(kKeyHex, 64, key, 32));
-    ASSERT_TRUE(hostlink::hex_decode(hex.c_str(), hex.size(), nonce, 32));
-    crypto::hmac_sha256(key, 32, nonce, 32, mac);
-    hostlink::Text<80> t;
-    t.add_hex(mac, 32);
-    ASSERT_EQ("ok authenticated", tcp(slot, std::string("auth ") + t.c_str()).final_line);
-  }
+  void tcp_auth(uint8_t slot) { apptest::tcp_auth(rig, slot); }
   // Start LONG from tcp1 and let it get going.
   void start_from_tcp() {
     tcp_auth(0);

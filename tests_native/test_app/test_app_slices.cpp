@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <sstream>
 
+#include "app_auth.h"
 #include "app_rig.h"
 #include "crypto_hmac.h"
 #include "link_text.h"
@@ -15,7 +16,6 @@ namespace {
 
 using chaintest::A_TORQUE;
 
-const char* const kKeyHex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f";
 
 // The largest file: 1024 waypoints 100 ms apart, a slow safe swing of R0.
 std::string big_file() {
@@ -40,19 +40,7 @@ class SliceTest : public AppTest {
     return rig.command_on(rig.board.tcp[slot], *rig.tcp[slot], line, max_cycles);
   }
   // Connect TCP slot and authenticate with the key.
-  void tcp_auth(uint8_t slot) {
-    rig.connect(slot);
-    Reply ch = tcp(slot, "auth");
-    ASSERT_TRUE(starts(ch.final_line, "ok challenge ")) << ch.final_line;
-    std::string hex = ch.final_line.substr(13);
-    uint8_t key[32], nonce[32], mac[32];
-    ASSERT_TRUE(hostlink::hex_decode(kKeyHex, 64, key, 32));
-    ASSERT_TRUE(hostlink::hex_decode(hex.c_str(), hex.size(), nonce, 32));
-    crypto::hmac_sha256(key, 32, nonce, 32, mac);
-    hostlink::Text<80> t;
-    t.add_hex(mac, 32);
-    ASSERT_EQ("ok authenticated", tcp(slot, std::string("auth ") + t.c_str()).final_line);
-  }
+  void tcp_auth(uint8_t slot) { apptest::tcp_auth(rig, slot); }
   // Send put + data on the console; cycles until its reply (max_cycles: none).
   int console_put_cycles(const std::string& name, const std::string& data, std::string* reply, int max_cycles) {
     Reply r = rig.command("put " + name + " " + std::to_string(data.size()) + " " + hex8(ref_crc32(data)));
