@@ -3,8 +3,6 @@
 // with on_controller_lost = continue, and the event says which.
 #include "app_auth.h"
 #include "app_rig.h"
-#include "crypto_hmac.h"
-#include "link_text.h"
 
 namespace apptest {
 namespace {
