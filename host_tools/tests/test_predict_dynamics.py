@@ -268,7 +268,7 @@ def test_json_shape(capsys, push_path):
     lines = out.strip().splitlines()
     assert len(lines) == 1
     obj = json.loads(lines[0])
-    assert list(obj) == ["scenario", "assumptions", "phases", "total", "saturation"]
+    assert list(obj) == ["scenario", "assumptions", "phases", "total", "saturation", "series"]
     assert any("servo" in a for a in obj["assumptions"])
     assert obj["scenario"] == "rail"
     assert [p["name"] for p in obj["phases"]] == ["actuation", "coast"]
@@ -283,6 +283,24 @@ def test_json_shape(capsys, push_path):
     obj = json.loads(out)
     assert [p["name"] for p in obj["phases"]] == ["actuation"]
     assert isinstance(obj["phases"][0]["v2_dy_m"], float)
+
+
+def test_json_carries_the_fss_motion_as_a_time_series(capsys, push_path):
+    """Issue 24 §5: predict.py --json had three poses; a viewer and a comparison with a
+    capture need the motion. 50 Hz, the simulation's own samples, ending where the
+    total says."""
+    rc, out, err = run_cli(capsys, push_path, "--scenario", "floating-fss", "--coast", "0.5", "--json")
+    assert rc == 0, err
+    obj = json.loads(out)
+    s = obj["series"]
+    assert s["rate_hz"] == 50.0
+    n = len(s["t_s"])
+    assert n >= int(2.5 * 50), n                       # 2 s push + 0.5 s coast
+    assert all(b > a for a, b in zip(s["t_s"], s["t_s"][1:]))
+    assert len(s["v1"]) == n and len(s["v2"]) == n and all(len(p) == 3 for p in s["v1"])
+    dx = s["v1"][-1][0] - s["v1"][0][0]
+    assert dx == pytest.approx(obj["total"]["v1_dx_m"], abs=1e-5)
+    assert max(abs(p[0] - s["v1"][0][0]) for p in s["v1"]) > 0      # it moves
 
 
 def test_text_output_plot_and_animation(capsys, push_path, tmp_path):

@@ -101,10 +101,27 @@ class Result:
     wall_s: float = 0.0
     geometry: dict = field(default_factory=dict)
 
-    def to_json(self):
-        """The --json object of predict.py."""
+    def to_json(self, series_hz=50.0):
+        """The --json object of predict.py: the figures, and the FSS poses as a time
+        series at series_hz (issue 24 §5: a viewer or a comparison with a capture needs
+        the motion, not three poses)."""
         return {"scenario": self.scenario, "assumptions": self.assumptions, "phases": self.phases,
-                "total": self.total, "saturation": self.saturation}
+                "total": self.total, "saturation": self.saturation, "series": self.series(series_hz)}
+
+    def series(self, rate_hz=50.0):
+        """{"rate_hz", "t_s", "v1": [[x m, y m, yaw deg]], "v2": same or None}, sampled at
+        rate_hz from the simulation's own samples (the nearest one at or after each instant)."""
+        t = np.asarray(self.t, dtype=float)
+        if len(t) == 0:
+            return {"rate_hz": rate_hz, "t_s": [], "v1": [], "v2": None}
+        at = np.arange(t[0], t[-1] + 1e-9, 1.0 / rate_hz)
+        idx = np.minimum(np.searchsorted(t, at - 1e-9), len(t) - 1)
+
+        def poses(b):
+            return [[round(float(b[i, 0]), 6), round(float(b[i, 1]), 6), round(math.degrees(float(b[i, 2])), 4)]
+                    for i in idx]
+        return {"rate_hz": rate_hz, "t_s": [round(float(t[i]), 6) for i in idx], "v1": poses(self.v1),
+                "v2": None if self.v2 is None else poses(self.v2)}
 
     def saturation_warnings(self):
         """One line per joint whose servo ran at its torque limit, with for how long."""
