@@ -77,6 +77,7 @@ void TrajParser::sync() {
   out_->legacy = head_.legacy;
   memcpy(out_->ids, head_.ids, sizeof out_->ids);
   memcpy(out_->name, head_.name, sizeof out_->name);
+  out_->torque = head_.torque;
 }
 
 void TrajParser::begin(Trajectory* out, uint32_t legacy_interval_ms) {
@@ -105,6 +106,7 @@ void TrajParser::begin(Trajectory* out, uint32_t legacy_interval_ms) {
   err_.line = 0;
   err_.message[0] = '\0';
   memset(&head_, 0, sizeof head_);
+  stamp_.begin();
   sync();
 }
 
@@ -195,6 +197,7 @@ bool TrajParser::take(char b) {
 bool TrajParser::end_of_line() {
   if (mode_ == MODE_LEGACY) return legacy_token_end();
   if (mode_ != MODE_PTRJ) return true;   // still only blank lines
+  stamp_.comment(line_, len_);           // the host's torque verdict, if this is its line
   // Cut the comment, then split into fields.
   uint8_t n = len_;
   for (uint8_t i = 0; i < len_; ++i) {
@@ -425,6 +428,7 @@ bool TrajParser::data_line(Field* f, uint8_t n) {
   ++rows_;
   prev_t_ms_ = t_ms;
   head_.count = rows_;
+  stamp_.row(w);
   sync();
   if (listener_ != nullptr) listener_->on_waypoint(w, head_);
   return true;
@@ -560,6 +564,8 @@ bool TrajParser::finish() {
     }
     return fail(0, msg);
   }
+  head_.torque = stamp_.verdict();
+  sync();
   done_ = true;
   return true;
 }

@@ -10,6 +10,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "perseus_config.h"
+#include "traj_torque.h"
 #include "traj_types.h"
 
 struct TrajError {
@@ -102,6 +103,7 @@ class TrajParser {
   uint32_t tok_line_;
   uint16_t legacy_n_;
   uint32_t legacy_line_;                 // the line holding the numbers (0: none yet)
+  TorqueStamp stamp_;                    // the torque-check line and the rows' CRC
   TrajError err_;
 };
 
