@@ -34,7 +34,10 @@ RANGES = {
     "root_offset_mm": (0, 500), "link0_mm": (10, 1000), "link1_mm": (10, 1000), "link2_mm": (10, 1000),
     "link_clearance_mm": (1, 500), "body_xmin_mm": (-2000, 2000), "body_xmax_mm": (-2000, 2000),
     "body_ymin_mm": (-2000, 2000), "body_ymax_mm": (-2000, 2000),
+    "on_controller_lost": None, "torque_check": None,
 }
+# key: the words it takes (exactly, lower case)
+WORDS = {"on_controller_lost": ("hold", "continue"), "torque_check": ("require", "warn")}
 DEFAULTS = {"control_hz": 100, "max_velocity_cps": 2389, "approach_velocity_cps": 400,
             "bus_watchdog_ms": 200, "body_xmin_mm": -150, "body_xmax_mm": 150,
             "body_ymin_mm": -300, "body_ymax_mm": 0, "root_offset_mm": 40, "link1_mm": 100,
@@ -146,6 +149,8 @@ def _check_value(key, v):
                 return f"ID {i} is given twice (expected four different IDs)"
             seen.append(i)
         return None if len(seen) == 4 else f"expected 4 IDs (R0 R1 R2 gripper), got {len(seen)}"
+    if key in WORDS:
+        return None if v in WORDS[key] else f"'{v}' is not {' or '.join(WORDS[key])}"
     lo, hi = RANGES[key]
     x = _int(v) if lo < 0 else _uint(v)
     if x is None:

@@ -30,6 +30,10 @@ CORPUS = {
     "password": "wifi_password = short\n",
     "case": "CONTROL_HZ = 200\nBus_Baud = 57600\n",
     "crlf": "control_hz = 200\r\nbus_baud = 7\r\n",
+    "words": "torque_check = warn\non_controller_lost = continue\n",
+    "words_bad": "torque_check = maybe\non_controller_lost = Hold\n",
+    "words_quoted": 'torque_check = "require"  # the default\non_controller_lost = hold # comment\n',
+    "torque_twice": "torque_check = warn\nTORQUE_CHECK = require\n",
 }
 
 

@@ -660,3 +660,20 @@ TEST(SettingsGeometry, GeometriesThatRefuseEverythingAreNoted) {
                           "every pose: every trajectory is refused";
   EXPECT_TRUE(noted) << (notes(c).empty() ? "" : notes(c)[0]);
 }
+
+TEST(Settings, TorqueCheckRequireOrWarn) {
+  Parsed r;
+  parse(&r, "# nothing\n");
+  EXPECT_FALSE(r.s.torque_check_warn);   // the default refuses a smooth run without the host's ok
+  parse(&r, "torque_check = warn\n");
+  EXPECT_TRUE(errors(r).empty());
+  EXPECT_TRUE(r.s.torque_check_warn);
+  parse(&r, "torque_check = require\n");
+  EXPECT_FALSE(r.s.torque_check_warn);
+  parse(&r, "torque_check = maybe\n");
+  ASSERT_EQ(1u, errors(r).size());
+  EXPECT_EQ("PERSEUS.CFG line 1: torque_check: 'maybe' is not require or warn", errors(r)[0]);
+  EXPECT_FALSE(r.s.torque_check_warn);
+  parse(&r, "torque_check = warn\ntorque_check = warn\n");   // twice: neither counts
+  EXPECT_FALSE(r.s.torque_check_warn);
+}

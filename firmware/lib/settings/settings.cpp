@@ -44,7 +44,10 @@ const KeyDef kKeys[K_COUNT] = {
     {"body_ymin_mm", 0, 0},
     {"body_ymax_mm", 0, 0},
     {"on_controller_lost", 0, 0},
+    {"torque_check", 0, 0},
 };
+// first_line_ and dup_mask_ hold a bit / an entry per key
+static_assert(K_COUNT <= 32, "more than 32 configuration keys");
 
 }  // namespace settings_keys
 
@@ -123,6 +126,7 @@ void settings_defaults(Settings* s) {
   s->body_ymin_mm = static_cast<int16_t>(to_mm(PERSEUS_BODY_YMIN_M));
   s->body_ymax_mm = static_cast<int16_t>(to_mm(PERSEUS_BODY_YMAX_M));
   s->hold_on_controller_lost = true;
+  s->torque_check_warn = false;
   s->wifi_enabled = false;
   s->tcp_control = false;
 }

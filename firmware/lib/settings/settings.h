@@ -58,6 +58,10 @@ struct Settings {
   // a run started over TCP whose session is lost (closed, quiet, peer dead):
   // true holds the arm (the default), false lets the run go on (on_controller_lost)
   bool hold_on_controller_lost;
+  // a smooth run of a file without the host's torque verdict ok (its
+  // '# torque-check' line, docs/trajectory-format.md): false refuses it (the
+  // default), true runs it and says so in the reply (torque_check = warn)
+  bool torque_check_warn;
   // derived by finish()
   bool wifi_enabled;                               // an SSID is configured
   bool tcp_control;                                // a valid link_key is configured

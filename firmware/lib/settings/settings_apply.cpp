@@ -109,6 +109,7 @@ void SettingsParser::reset_key(int key) {
     case K_BODY_YMIN_MM: s_->body_ymin_mm = d.body_ymin_mm; break;
     case K_BODY_YMAX_MM: s_->body_ymax_mm = d.body_ymax_mm; break;
     case K_ON_CONTROLLER_LOST: s_->hold_on_controller_lost = d.hold_on_controller_lost; break;
+    case K_TORQUE_CHECK: s_->torque_check_warn = d.torque_check_warn; break;
     default: break;
   }
 }
@@ -245,6 +246,20 @@ void SettingsParser::apply(int key, const char* v, size_t n, bool quoted) {
       }
       echo(t, v, n);
       t.add(" is not hold or continue");
+      break;
+    }
+    case K_TORQUE_CHECK: {
+      // whether a smooth run needs the host's torque verdict ok
+      if (n == 7 && !strncmp(v, "require", 7)) {
+        s_->torque_check_warn = false;
+        return;
+      }
+      if (n == 4 && !strncmp(v, "warn", 4)) {
+        s_->torque_check_warn = true;
+        return;
+      }
+      echo(t, v, n);
+      t.add(" is not require or warn");
       break;
     }
     case K_BODY_XMIN_MM:

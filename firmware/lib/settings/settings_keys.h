@@ -40,6 +40,7 @@ enum Key {
   K_BODY_YMIN_MM,
   K_BODY_YMAX_MM,
   K_ON_CONTROLLER_LOST,  // hold | continue
+  K_TORQUE_CHECK,        // require | warn
   K_COUNT
 };
 
