@@ -177,9 +177,23 @@ inline std::string hex8(uint32_t v) {
   return b;
 }
 
-// A PTRJ file: rows of "t c0 c1 c2 c3".
-inline std::string ptrj(const std::vector<std::vector<int> >& rows, const char* ids = "1 2 3 4") {
-  std::string s = "PTRJ 1\nactuators ";
+// The host's torque-check line for these rows (docs/trajectory-format.md):
+// the CRC-32 of "t c0 c1 c2 c3" per row, joined by LF.
+inline std::string torque_line(const std::vector<std::vector<int> >& rows, const char* verdict = "ok") {
+  std::string text;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (i) text += "\n";
+    for (size_t k = 0; k < rows[i].size(); ++k) text += (k ? " " : "") + std::to_string(rows[i][k]);
+  }
+  return std::string("# torque-check ") + verdict + " worst R1 10% crc " + hex8(ref_crc32(text)) + "\n";
+}
+
+// A PTRJ file: rows of "t c0 c1 c2 c3". stamped: with the host's torque-check
+// line ok for them, as gen_traj.py writes it (a smooth run needs one).
+inline std::string ptrj(const std::vector<std::vector<int> >& rows, const char* ids = "1 2 3 4", bool stamped = true) {
+  std::string s = "PTRJ 1\n";
+  if (stamped) s += torque_line(rows);
+  s += "actuators ";
   s += ids;
   s += "\nunits ms count\nwaypoints " + std::to_string(rows.size()) + "\n";
   for (size_t i = 0; i < rows.size(); ++i) {

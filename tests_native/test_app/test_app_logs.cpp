@@ -36,7 +36,7 @@ TEST_F(AppTest, RunOnAFullCardSaysItHasNoLog) {
   boot_with_wave();
   rig.board.card.capacity = card_used(rig.board.card);  // not one byte more fits
   Reply r = rig.command("run WAVE");
-  EXPECT_EQ("ok run WAVE mode=smooth waypoints=3 planned_ms=2000 log=none (card full: cannot write LOGS/R00001.CSV)",
+  EXPECT_EQ("ok run WAVE mode=smooth waypoints=3 planned_ms=2000 torque=ok (worst R1 10%) log=none (card full: cannot write LOGS/R00001.CSV)",
             r.final_line);
   std::string end = wait_run_end(rig);
   EXPECT_TRUE(starts(end, "* run finished name=WAVE")) << end;

@@ -102,7 +102,7 @@ TEST_F(AppTest, ShowToASlowReaderHasEveryLine) {
   Reply r = rig.command("show big", 20000);
   rig.board.console_stream.write_limit = (size_t)-1;
   std::vector<std::string> want = split_lines(file);
-  EXPECT_EQ("ok big: " + std::to_string(want.size()) + " lines", r.final_line);
+  EXPECT_EQ("ok big: " + std::to_string(want.size()) + " lines torque=none", r.final_line);
   ASSERT_EQ(want.size(), r.data.size()) << "lines lost";
   for (size_t i = 0; i < want.size(); ++i) ASSERT_EQ(want[i], r.data[i]) << "line " << i;
 }
@@ -138,7 +138,7 @@ TEST_F(AppTest, ShowOfAFileReplacedMeanwhileIsNeverAMixOfTwoVersions) {
   for (size_t i = 0; i < r.data.size(); ++i) ASSERT_EQ(one[i], r.data[i]) << "line " << i << " is not version 1";
   // and a new show gets version 2, whole
   Reply again = rig.command("show BIG");
-  EXPECT_EQ("ok BIG: " + std::to_string(split_lines(v2).size()) + " lines", again.final_line);
+  EXPECT_EQ("ok BIG: " + std::to_string(split_lines(v2).size()) + " lines torque=none", again.final_line);
   EXPECT_EQ(split_lines(v2), again.data);
 }
 

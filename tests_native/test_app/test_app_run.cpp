@@ -28,7 +28,7 @@ TEST_F(AppTest, RunRepliesThenTorqueOnThenStartedApproachedFinished) {
   size_t writes_before = b.writes.size();
   size_t from = rig.con.lines().size();
   Reply r = rig.command("run WAVE");
-  EXPECT_EQ("ok run WAVE mode=smooth waypoints=3 planned_ms=2000 log=R00001", r.final_line);
+  EXPECT_EQ("ok run WAVE mode=smooth waypoints=3 planned_ms=2000 torque=ok (worst R1 10%) log=R00001", r.final_line);
 
   std::string end = rig.wait_event("run finished", 1000);
   ASSERT_FALSE(end.empty()) << "no finish; events:\n" << ::testing::PrintToString(run_events(rig, from));

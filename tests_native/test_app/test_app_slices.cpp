@@ -101,7 +101,7 @@ TEST_F(SliceTest, RunOfTheLargestFileRepliesOnceItsCheckIsDone) {
   EXPECT_TRUE(rig.lines_since(from, "ok run").empty()) << "replied before the file was checked";
   EXPECT_EQ(-1, rig.board.servo_bus.first_write(1, A_TORQUE, 1)) << "nothing moves before the reply";
   std::string end = rig.wait_reply_end(3000);
-  EXPECT_EQ("ok run BIG mode=smooth waypoints=1024 planned_ms=102300 log=R00001", end);
+  EXPECT_EQ("ok run BIG mode=smooth waypoints=1024 planned_ms=102300 torque=ok (worst R1 10%) log=R00001", end);
   EXPECT_FALSE(rig.wait_event("run started name=BIG", 200).empty());
   ASSERT_TRUE(rig.command("stop").ok());
 }

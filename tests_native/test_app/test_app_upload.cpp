@@ -21,7 +21,7 @@ TEST_F(AppTest, UploadIsStoredListedAndShown) {
   std::string shown;
   for (size_t i = 0; i < s.data.size(); ++i) shown += s.data[i] + "\n";
   EXPECT_EQ(data, shown);
-  EXPECT_TRUE(has(s.final_line, "8 lines")) << s.final_line;
+  EXPECT_TRUE(has(s.final_line, "9 lines torque=ok (worst R1 10%)")) << s.final_line;
 }
 
 TEST_F(AppTest, InvalidSecondVersionIsRefusedAndTheFirstStays) {

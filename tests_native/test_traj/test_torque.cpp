@@ -65,6 +65,7 @@ std::string slurp(const char* path) {
 // show's way: the stored file line by line through TorqueStamp::scan.
 TorqueVerdict scan(const std::string& text) {
   TorqueStamp s;
+  s.begin();
   size_t start = 0;
   while (start < text.size()) {
     size_t end = text.find('\n', start);

@@ -121,6 +121,7 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void cmd_run(hostlink::Session& s, const hostlink::Command& c);
   bool run_preconditions(hostlink::Session& s);
   void run_refused(hostlink::Session& s, uint8_t mode, const char* err);
+  bool torque_allows(hostlink::Session& s, uint8_t mode, const char* name);  // false: refused (replied)
   void service_run_check();
   void start_run(hostlink::Session& s, uint8_t mode, const char* name);
   void cmd_delete(hostlink::Session& s, const hostlink::Command& c);

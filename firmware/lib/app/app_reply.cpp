@@ -10,6 +10,7 @@
 #include "crypto_crc32.h"
 #include "link_text.h"
 #include "perseus_version.h"
+#include "traj_torque.h"
 
 using hostlink::Command;
 using hostlink::LinkHub;
@@ -65,6 +66,7 @@ class ReplyPager : public hostlink::Pager {
 
   void next() override {
     if (kind_ == App::REPLY_SHOW || kind_ == App::REPLY_LOG_FILE) {
+      if (kind_ == App::REPLY_SHOW) file_.torque.scan(file_.line, file_.line_len);  // once per line written
       file_.have_line = false;
       file_.line_len = 0;
       ++file_.lines;
@@ -93,6 +95,7 @@ class ReplyPager : public hostlink::Pager {
     bool have_line;      // line[] is complete and not yet written
     bool at_end;         // the file has no more bytes
     uint32_t lines;      // data lines written
+    TorqueStamp torque;  // show: the file's torque-check line and its rows' CRC
   };
 
   void start_file(App* app, App::ReplyKind kind, const char* name) {
@@ -184,6 +187,11 @@ class ReplyPager : public hostlink::Pager {
       return FAIL;
     }
     t.add(f.name).add(": ").add_u32(f.lines).add(" lines");
+    if (kind_ == App::REPLY_SHOW) {
+      // the verdict needs every row's CRC: it closes the reply
+      char v[48];
+      t.add(" torque=").add(torque_verdict_text(f.torque.verdict(), v, sizeof v));
+    }
     return DONE;
   }
 

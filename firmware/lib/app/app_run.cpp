@@ -11,6 +11,7 @@
 #include "app_internal.h"
 #include "link_text.h"
 #include "traj_interp.h"
+#include "traj_torque.h"
 
 using hostlink::Command;
 using hostlink::Session;
@@ -96,7 +97,38 @@ void App::service_run_check() {
     run_refused(s, run_check_mode_, why);  // here, not in the control cycle that starts the run
     return;
   }
+  if (!torque_allows(s, run_check_mode_, run_check_name_)) return;
   start_run(s, run_check_mode_, run_check_name_);
+}
+
+// A smooth run replays the file's timing: only the host can tell whether the
+// servos have the torque for it (docs/trajectory-format.md), so it needs the
+// host's verdict ok for these rows unless torque_check = warn. A step run is
+// the servo's own profile and is not held to it.
+bool App::torque_allows(Session& s, uint8_t mode, const char* name) {
+  const TorqueVerdict& v = run_traj_.torque;
+  if (mode != MODE_SMOOTH || v.kind == TORQUE_OK || settings_.torque_check_warn) return true;
+  char why[48];
+  torque_verdict_text(v, why, sizeof why);
+  hostlink::Text<LINK_MAX_OUT_LINE> t;
+  t.add(name);
+  switch (v.kind) {
+    case TORQUE_FAIL:
+      t.add(" failed the host's torque check ").add(why + 5).add(": retime it (perseus gen --fit-torque) or run it step");
+      break;
+    case TORQUE_STALE:
+      t.add("'s torque check is stale (its rows were edited after it): generate it again with perseus gen");
+      break;
+    case TORQUE_MALFORMED:
+      t.add("'s torque-check line is ").add(why).add(": generate it again with perseus gen");
+      break;
+    default:
+      t.add(" has no torque check (no '# torque-check' line): generate it with perseus gen");
+      break;
+  }
+  if (v.kind != TORQUE_FAIL) t.add(", or run it step, or set torque_check = warn");
+  s.error("unsafe", t.c_str());
+  return false;
 }
 
 void App::start_run(Session& s, uint8_t mode, const char* name) {
@@ -120,6 +152,8 @@ void App::start_run(Session& s, uint8_t mode, const char* name) {
   hostlink::Text<LINK_MAX_OUT_LINE> t;
   t.add("run ").add(run_name_).add(" mode=").add(mode_name(mode)).add(" waypoints=").add_u32(run_traj_.count)
       .add(" planned_ms=").add_u32(traj_duration_ms(run_traj_));
+  char torque[48];
+  t.add(" torque=").add(torque_verdict_text(run_traj_.torque, torque, sizeof torque));
   if (logging) {
     t.add(" log=");
     add_log_name(t, run_log_number_);

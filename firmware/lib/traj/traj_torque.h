@@ -15,7 +15,7 @@
 
 class TorqueStamp {
  public:
-  TorqueStamp() { begin(); }
+  // Starts a file (all-zero bytes are the same start: it may live in a union).
   void begin();
   // A whole line (without its line end); true if it is a '# torque-check'
   // line (blanks before '#' and after it allowed), then recorded.
