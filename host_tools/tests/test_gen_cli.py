@@ -64,11 +64,18 @@ def run_check_tool():
     return tool
 
 
-def device_accepts(path, mode):
-    """True if the firmware's own TrajSink accepts the file for `run NAME mode`."""
-    p = subprocess.run([run_check_tool(), mode, str(path)], capture_output=True, text=True, timeout=60)
+def device_verdict(path, mode, torque_check="require"):
+    """(accepted, the tool's line) for `run NAME mode` by the firmware's own TrajSink and
+    torque rule, with the configuration's torque_check."""
+    p = subprocess.run([run_check_tool(), mode, "--torque-check", torque_check, str(path)],
+                       capture_output=True, text=True, timeout=60)
     assert p.returncode in (0, 1), p.stdout + p.stderr
-    return p.returncode == 0
+    return p.returncode == 0, p.stdout.strip()
+
+
+def device_accepts(path, mode, torque_check="require"):
+    """True if the firmware's own TrajSink accepts the file for `run NAME mode`."""
+    return device_verdict(path, mode, torque_check)[0]
 
 
 def test_for_step_writes_the_lab_push(run_gen, tmp_path):
@@ -134,7 +141,34 @@ def test_for_step_agrees_with_the_device(run_gen, tmp_path, label, flags):
         rc, so, se = run_gen(*flags, "--timing", "linear", "--legacy", "--for", mode, "--print", "--no-torque")
         assert rc in (0, 1), se
         printed.write_text(so)
-        assert device_accepts(printed, mode) == (rc == 0), "%s, %s: gen_traj rc %d\n%s" % (label, mode, rc, se)
+        # (torque_check = warn: a legacy file carries no torque verdict; the other rules are compared)
+        assert device_accepts(printed, mode, "warn") == (rc == 0), \
+            "%s, %s: gen_traj rc %d\n%s" % (label, mode, rc, se)
+
+
+def test_gen_output_runs_smooth_on_the_device_and_an_edit_does_not(run_gen, tmp_path):
+    """perseus gen's file carries the torque verdict the device requires for a smooth run;
+    the device's own CRC of the rows is the host's, so an edited row makes it stale."""
+    out = tmp_path / "push.ptj"
+    rc, so, _ = run_gen("--preset", "push", "-o", out)
+    assert rc == 0, so
+    text = out.read_text()
+    assert "# torque-check ok " in text
+    assert device_verdict(out, "smooth") == (True, "%s: accepted" % out)
+    rows = [l for l in text.splitlines() if l[:1] == " " or l[:1].isdigit()]
+    edited = tmp_path / "edited.ptj"
+    last = rows[-1].split()
+    last[2] = str(int(last[2]) + 1)   # one count of the last waypoint
+    edited.write_text(text.replace(rows[-1], " ".join(last)))
+    ok, line = device_verdict(edited, "smooth")
+    assert not ok and "torque check is stale" in line, line
+    assert device_accepts(edited, "smooth", "warn") and device_accepts(edited, "step")
+    # without the verdict line (--no-torque): refused smooth, saying what to do
+    bare = tmp_path / "bare.ptj"
+    assert run_gen("--preset", "push", "--no-torque", "-o", bare)[0] == 0
+    ok, line = device_verdict(bare, "smooth")
+    assert not ok and "has no torque check" in line and "perseus gen" in line, line
+    assert device_accepts(bare, "step")
 
 
 def test_unsafe_generation_leaves_existing_file_alone(run_gen, tmp_path):

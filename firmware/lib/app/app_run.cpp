@@ -108,26 +108,9 @@ void App::service_run_check() {
 bool App::torque_allows(Session& s, uint8_t mode, const char* name) {
   const TorqueVerdict& v = run_traj_.torque;
   if (mode != MODE_SMOOTH || v.kind == TORQUE_OK || settings_.torque_check_warn) return true;
-  char why[48];
-  torque_verdict_text(v, why, sizeof why);
-  hostlink::Text<LINK_MAX_OUT_LINE> t;
-  t.add(name);
-  switch (v.kind) {
-    case TORQUE_FAIL:
-      t.add(" failed the host's torque check ").add(why + 5).add(": retime it (perseus gen --fit-torque) or run it step");
-      break;
-    case TORQUE_STALE:
-      t.add("'s torque check is stale (its rows were edited after it): generate it again with perseus gen");
-      break;
-    case TORQUE_MALFORMED:
-      t.add("'s torque-check line is ").add(why).add(": generate it again with perseus gen");
-      break;
-    default:
-      t.add(" has no torque check (no '# torque-check' line): generate it with perseus gen");
-      break;
-  }
-  if (v.kind != TORQUE_FAIL) t.add(", or run it step, or set torque_check = warn");
-  s.error("unsafe", t.c_str());
+  char why[LINK_MAX_OUT_LINE - 16];
+  if (!torque_refusal(v, name, why, sizeof why)) return true;
+  s.error("unsafe", why);
   return false;
 }
 

@@ -194,3 +194,28 @@ const char* torque_verdict_text(const TorqueVerdict& v, char* out, size_t cap) {
   }
   return out;
 }
+
+bool torque_refusal(const TorqueVerdict& v, const char* name, char* out, size_t cap) {
+  TextBuf t(out, cap);
+  if (v.kind == TORQUE_OK) return false;
+  char why[48];
+  torque_verdict_text(v, why, sizeof why);
+  t.add(name);
+  switch (v.kind) {
+    case TORQUE_FAIL:
+      // why: "fail (worst R2 225%)"
+      t.add(" failed the host's torque check ").add(why + 5).add(": retime it (perseus gen --fit-torque) or run it step");
+      return true;
+    case TORQUE_STALE:
+      t.add("'s torque check is stale (its rows were edited after it): generate it again with perseus gen");
+      break;
+    case TORQUE_MALFORMED:
+      t.add("'s torque-check line is ").add(why).add(": generate it again with perseus gen");
+      break;
+    default:
+      t.add(" has no torque check (no '# torque-check' line): generate it with perseus gen");
+      break;
+  }
+  t.add(", or run it step, or set torque_check = warn");
+  return true;
+}

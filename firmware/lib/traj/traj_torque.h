@@ -40,4 +40,9 @@ class TorqueStamp {
 // (at most cap-1 bytes and a NUL; 48 bytes hold every one); returns out.
 const char* torque_verdict_text(const TorqueVerdict& v, char* out, size_t cap);
 
+// Why a smooth run of file `name` with verdict v is refused, and what to do,
+// into out ("PUSH has no torque check (...): generate it with perseus gen,
+// ..."; 140 bytes hold every one); false (out empty) when v is ok.
+bool torque_refusal(const TorqueVerdict& v, const char* name, char* out, size_t cap);
+
 #endif
