@@ -60,6 +60,7 @@ import rig  # noqa: E402
 from perseus import check as pcheck  # noqa: E402
 from perseus import trajectory as trj  # noqa: E402
 from perseus.link import Link, LinkError, auth_response  # noqa: E402
+from loop_util import fixture_torque_lines  # noqa: E402
 
 # --- facts of the configuration the rig runs (perseus_config.h defaults) -------
 GOAL_POSITION = 116
@@ -132,7 +133,7 @@ def make_motion_traj(rng, name, duration_ms, n_way=None):
         rows[-1] = list(HOME)
         t = trj.Trajectory(t_ms=list(times), counts=rows, ids=IDS, name=name)
         if not pcheck.check(t):
-            return trj.write_ptrj(t, comments=["tests_hil_sim/campaign.py"]).encode(), t
+            return trj.write_ptrj(t, comments=["tests_hil_sim/campaign.py"] + fixture_torque_lines(t)).encode(), t
     raise RuntimeError("could not generate a trajectory that passes the checker")
 
 
@@ -147,7 +148,7 @@ def make_short_traj(rng, name, duration_ms):
         rows.append(list(HOME))
         t = trj.Trajectory(t_ms=times, counts=rows, ids=IDS, name=name)
         if not pcheck.check(t):
-            return trj.write_ptrj(t, comments=["soak"]).encode(), t
+            return trj.write_ptrj(t, comments=["soak"] + fixture_torque_lines(t)).encode(), t
     raise RuntimeError("could not generate a short trajectory that passes the checker")
 
 

@@ -72,11 +72,24 @@ def preset(name):
     return _cache[name]
 
 
-def ptrj(rows, ids=IDS, name=None):
-    """PTRJ 1 text from [(t_ms, r0, r1, r2, grip), ...] in file counts."""
+def fixture_torque_lines(traj):
+    """The comments that let a rig's hand-made trajectory run smooth under the
+    default torque_check = require: a torque-check line ok for exactly these
+    rows (docs/trajectory-format.md), its CRC the host's own waypoint_crc, so
+    every upload and run also proves the device computes the same CRC. The
+    verdict is the fixture's, not a torque check (said in the line before)."""
+    from perseus.dynamics.torque import COMMENT_TAG, waypoint_crc
+    return ["rig fixture: the next line is not a torque check of these rows",
+            "%s ok worst R1 0%% crc %08x" % (COMMENT_TAG, waypoint_crc(traj))]
+
+
+def ptrj(rows, ids=IDS, name=None, torque_line=True):
+    """PTRJ 1 text from [(t_ms, r0, r1, r2, grip), ...] in file counts;
+    torque_line: with fixture_torque_lines (a smooth run needs one)."""
     t = trj.Trajectory(t_ms=[r[0] for r in rows], counts=[list(r[1:]) for r in rows],
                        ids=tuple(ids), name=name or "")
-    return trj.write_ptrj(t, comments=["written by tests_hil_sim/loop_util.py"]).encode()
+    comments = ["written by tests_hil_sim/loop_util.py"] + (fixture_torque_lines(t) if torque_line else [])
+    return trj.write_ptrj(t, comments=comments).encode()
 
 
 def to_bus(counts):

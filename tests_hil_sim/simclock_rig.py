@@ -201,8 +201,10 @@ def measure(workdir, baud=1000000, read="fast", window_s=1.0, settle_s=0.2, cont
         st = link.command("status", timeout=20)
         line0 = st.data[0] if st.data else ""
         from perseus import trajectory as trj
+        from loop_util import fixture_torque_lines
         traj = swing(int((settle_s + window_s + 1.0) * 1000) + 2000)
-        link.upload("SIMRATE", trj.write_ptrj(traj, comments=["simclock rig"]).encode(), timeout=60)
+        link.upload("SIMRATE", trj.write_ptrj(traj, comments=["simclock rig"] + fixture_torque_lines(traj)).encode(),
+                    timeout=60)
         n0 = len(r.chain.record.instructions)
         link.command("run SIMRATE smooth", timeout=20)
         # the run's first goal write, in simulated time

@@ -444,7 +444,8 @@ class Bench(object):
         self.uc_mod, self.arm = uc, arm_const
         self.img = image(elf)
         self.log = log or (lambda msg: None)
-        self.cfg = cfg or "bus_baud = 3000000\ncontrol_hz = 1000\nids = 1, 2, 3, 4\n"
+        # torque_check = warn: the bench's swing is a timing workload, not a torque-checked maneuver
+        self.cfg = cfg or "bus_baud = 3000000\ncontrol_hz = 1000\nids = 1, 2, 3, 4\ntorque_check = warn\n"
         self.servo_firmware = servo_firmware
         self.calls = []
         self.profile_kind = None  # calls of this kind feed the per-function profile, once profile_on
