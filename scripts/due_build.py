@@ -311,6 +311,11 @@ def main(argv=None):
         return EXIT_NO_TOOLS
     out = os.path.abspath(args.out)
     os.makedirs(os.path.join(out, "generated"), exist_ok=True)
+    # One build of a folder at a time: a test that builds the image while `make due`
+    # does wrote the same objects twice over (lto1: Bus error, then a stale image).
+    import fcntl
+    lock = open(os.path.join(out, ".lock"), "w")
+    fcntl.flock(lock, fcntl.LOCK_EX)
     sys.path.insert(0, os.path.join(ROOT, "scripts"))
     import fw_version  # noqa: E402 (scripts/ is not a package)
     fw_version.write_header(os.path.join(out, "generated/perseus_build_version.h"), fw_version.describe(ROOT))
