@@ -1,6 +1,6 @@
 // What setup() hands on and what status counts: the configured joint limit
 // reaches the actuators' position limits; `status` cycles= is the number of
-// control cycles run. Native host tests with the app rig (fake board, bus, card).
+// control cycles run; a longest name is shown. Native host tests with the app rig (fake board, bus, card).
 #include "app_rig.h"
 
 #include <stdlib.h>
@@ -42,6 +42,18 @@ TEST_F(AppTest, StatusCyclesCountsTheControlCyclesRun) {
   EXPECT_EQ(7u, status_cycles(rig));
   for (int i = 0; i < 5; ++i) rig.control();
   EXPECT_EQ(12u, status_cycles(rig));
+}
+
+// A name of the longest length (8) is shown as it was stored.
+TEST_F(AppTest, ShowOfALongestNameShowsItsFile) {
+  ASSERT_TRUE(rig.boot());
+  const std::string data = wave_file();
+  ASSERT_TRUE(starts(rig.put("ABCDEFGH", data), "ok stored"));
+  Reply s = rig.command("show ABCDEFGH");
+  ASSERT_TRUE(s.ok()) << s.all();
+  std::string shown;
+  for (size_t i = 0; i < s.data.size(); ++i) shown += s.data[i] + "\n";
+  EXPECT_EQ(data, shown);
 }
 
 }  // namespace
