@@ -140,7 +140,9 @@ def test_regression_late_replies_name_the_slow_actuator(tmp_path, dxl_id, ms, re
     try:
         r.start()
         link = r.link()
-        link.upload("LATE", trj.write_ptrj(sr.swing(3000, name="LATE")).encode(), timeout=60)
+        from loop_util import fixture_torque_lines
+        late = sr.swing(3000, name="LATE")
+        link.upload("LATE", trj.write_ptrj(late, comments=fixture_torque_lines(late)).encode(), timeout=60)
         n0 = len(r.chain.record.instructions)
 
         def goal_writes(chain, _t):

@@ -73,6 +73,6 @@ TEST(StorePathJoin, NoExtensionNoDot) {
   EXPECT_STREQ("TRAJ/PUSH", out);
   EXPECT_TRUE(store_path_join(out, sizeof out, "TRAJ", "PUSH", ""));
   EXPECT_STREQ("TRAJ/PUSH", out);
-  EXPECT_TRUE(store_path_join(out, sizeof out, nullptr, "PUSH", "TRJ"));
-  EXPECT_STREQ("PUSH.TRJ", out);
+  EXPECT_TRUE(store_path_join(out, sizeof out, nullptr, "PUSH", "T0"));
+  EXPECT_STREQ("PUSH.T0", out);
 }
