@@ -165,6 +165,10 @@ def test_control_cycles_counted_on_a_healthy_chain(elf):
     assert 1000 < c["instr_mean"] <= c["instr_max"] < 200000
     assert w.instr <= w.lo <= w.sim <= w.hi             # every bound is at least 1 cycle an instruction
     assert 0 < c["stack_max"] < 16384 and 0 < c["loop_stack_max"] < 16384
+    # a depth in bytes: the cycle's frames (a dozen registers saved at least) below where it began
+    assert isinstance(c["stack_max"], int) and c["stack_max"] >= 48
+    for kind in ("cycle", "loop"):    # each kind's calls numbered 0, 1, 2, ... in the order they ran
+        assert [x.index for x in b.calls if x.kind == kind] == list(range(sum(x.kind == kind for x in b.calls)))
     prof = b.function_profile()
     assert prof and sum(v for v, _ in prof) == sum(x.instr for x in b.calls if x.kind == "cycle" and x.phase == "smooth")
     assert any(name.startswith("dxl::") for _, name in prof[:10])

@@ -1,0 +1,177 @@
+"""The ARM-emulator count's build and bench rows (host_tools/perseus/m3emu.py),
+the parts the emulator runs of test_m3_count.py do not reach: the incremental
+build of the bench image (a flag change rebuilds, nothing changed relinks
+nothing), the bench table's row texts and the refusal of a chain that used the
+wrong read, and the console's input buffer bound. Made from `make mutants`
+survivors (docs/testing.md)."""
+import os
+import shutil
+import time
+
+import pytest
+
+from perseus import m3emu
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+TINY_LD = """ENTRY(Reset_Handler)
+SECTIONS { .text 0x80000 : { *(.text*) *(.rodata*) } .bss : { *(.bss*) *(COMMON) } }
+"""
+
+
+def _fake_root(tmp_path):
+    """A tree with the layout build() reads: the real flags script, one source in each place."""
+    root = tmp_path / "root"
+    (root / "scripts").mkdir(parents=True)
+    shutil.copy(os.path.join(ROOT, "scripts", "m3_image.sh"), root / "scripts" / "m3_image.sh")
+    (root / "firmware" / "lib" / "one").mkdir(parents=True)
+    (root / "firmware" / "lib" / "one" / "one.cpp").write_text("int one(int x) { return x + 1; }\n")
+    (root / "tests_native" / "m3_bench").mkdir(parents=True)
+    (root / "tests_native" / "m3_bench" / "main.cpp").write_text(
+        "int one(int);\nvolatile int sink;\nextern \"C\" void Reset_Handler() { sink = one(sink); for (;;) {} }\n")
+    (root / "tests_native" / "m3_bench" / "bench.ld").write_text(TINY_LD)
+    (root / "tests_native" / "m3_image").mkdir(parents=True)
+    (root / "tests_native" / "m3_image" / "startup.cpp").write_text("extern \"C\" void _exit(int) { for (;;) {} }\n")
+    return root
+
+
+@pytest.mark.skipif(shutil.which("arm-none-eabi-g++") is None, reason="no arm-none-eabi-g++")
+def test_build_compiles_and_links_then_redoes_only_what_changed(tmp_path):
+    root = _fake_root(tmp_path)
+    out = str(tmp_path / "out")
+    said = []
+    elf = m3emu.build(root=str(root), out=out, log=said.append)
+    assert os.path.exists(elf) and os.path.getsize(elf) > 0        # linked
+    assert said == ["m3 bench image: compiling 3 of 3 sources"]
+    objs = [os.path.join(out, "obj", f) for f in os.listdir(os.path.join(out, "obj")) if f.endswith(".o")]
+    assert len(objs) == 3
+    # every object older than the image: a second build compiles and links nothing
+    old = time.time() - 100
+    for d, _, files in os.walk(str(root)):
+        for f in files:
+            os.utime(os.path.join(d, f), (old - 20, old - 20))
+    for o in objs:
+        os.utime(o, (old, old))
+    os.utime(os.path.join(out, "flags.stamp"), (old - 10, old - 10))
+    os.utime(elf, (old + 50, old + 50))
+    said.clear()
+    assert m3emu.build(root=str(root), out=out, log=said.append) == elf
+    assert said == []
+    assert os.path.getmtime(elf) == old + 50
+    # a changed flag rebuilds every source
+    script = root / "scripts" / "m3_image.sh"
+    script.write_text(script.read_text().replace("-Wextra", "-Wextra -Wshadow"))
+    m3emu.build(root=str(root), out=out, log=said.append)
+    assert said == ["m3 bench image: compiling 3 of 3 sources"]
+    assert os.path.getmtime(elf) > old + 50
+    assert "-Wshadow" in open(os.path.join(out, "flags.stamp")).read()
+
+
+def test_flags_change_is_seen_whichever_way_the_stamp_sorts(tmp_path):
+    # a stamp whose text sorts after the flags now (a flag removed, say) is a change too
+    root = _fake_root(tmp_path)
+    out = tmp_path / "out"
+    (out / "obj").mkdir(parents=True)
+    cpu, cxx = m3emu.image_flags(str(root))
+    stamp = out / "flags.stamp"
+    stamp.write_text("~" + " ".join(cxx))     # '~' sorts after every flag
+    try:
+        m3emu.build(root=str(root), out=str(out))
+    except m3emu.M3Error:
+        pass                                    # no compiler needed: only the stamp is looked at
+    assert stamp.read_text().startswith(" ".join(cxx))
+
+
+class _FakeBench(object):
+    """What bench_rows reads of a Bench after a run: its calls, counters and profile."""
+
+    def __init__(self, calls, counters):
+        self.calls, self._counters = calls, counters
+
+    def counter(self, name):
+        return self._counters[name]
+
+    def function_profile(self):
+        return [(3000, "dxl::Master::poll(unsigned int)"), (1000, "traj_sample(x)")]
+
+
+def _cycles(fast, n=10):
+    calls = [m3emu.Call("setup", 0, "", 1000, 1000, 1000, 1000, 0, 0, 300, 0)]
+    for k in range(n):
+        hi = 8400 if k == 3 else 6000
+        calls.append(m3emu.Call("cycle", k, "smooth", 3000, 4200, 5040, hi, 120, 30, 512, 0, goals=k + 1))
+        calls.append(m3emu.Call("loop", k, "smooth", 500, 500, 600, 700, 5, 1, 800, 0, goals=k + 1))
+    return _FakeBench(calls, {"sync_writes": n, "sync_reads": 0 if fast else n, "fast_sync_reads": n if fast else 0})
+
+
+def _upload():
+    calls = [m3emu.Call("setup", 0, "", 1000, 1000, 1000, 1000, 0, 0, 300, 0),
+             m3emu.Call("cycle", 0, "running", 3000, 4200, 5040, 6000, 0, 0, 500, 0),
+             m3emu.Call("loop", 0, "put", 8400, 8400, 16800, 25200, 0, 0, 700, 0),
+             m3emu.Call("loop", 1, "upload+commit", 84000, 84000, 168000, 252000, 0, 0, 900, 0)]
+    return _FakeBench(calls, {})
+
+
+def _patched(monkeypatch, fast=lambda servo_firmware: servo_firmware >= 45):
+    """bench_rows on fake runs: servos of Firmware Version 45 or later read with Fast Sync Read."""
+    monkeypatch.setattr(m3emu, "build", lambda log=None: "bench.elf")
+    monkeypatch.setattr(m3emu, "measure_cycles",
+                        lambda elf, cycles, servo_firmware, log: (_cycles(fast(servo_firmware)), None))
+    monkeypatch.setattr(m3emu, "measure_upload", lambda elf, waypoints, log: (_upload(), None, 4321))
+
+
+class _Row(object):
+    def __init__(self, name, value, unit, target, kind, detail, fmt):
+        self.name, self.value, self.unit, self.target, self.kind, self.detail, self.fmt = (
+            name, value, unit, target, kind, detail, fmt)
+
+
+def test_bench_rows_say_each_reads_figures(monkeypatch):
+    _patched(monkeypatch)
+    rows = {r.name: r for r in m3emu.bench_rows(_Row, cycles=10, waypoints=40)}
+    for read in ("fast sync read", "sync read"):
+        instr = rows["control_cycle, %s: Thumb-2 instructions (ARM emulator)" % read]
+        assert instr.value == 3000 and instr.kind == "info"
+        assert instr.detail == ("mean of 10 smooth 1 kHz cycles, goals moving in 10; worst 3000; top: "
+                                "dxl::Master::poll 300, traj_sample 100")
+        worst = rows["control_cycle, %s: worst M3 cycles" % read]
+        assert (worst.value, worst.target, worst.kind) == (8400, m3emu.CYCLE_BUDGET, "max")
+        assert worst.detail == ("high bound (CPI 2.80); buffer model 5040, low 4200 (CPI 1.68 / 1.40); "
+                                "3000 instructions, 120 taken branches, 30 flash data reads")
+        share = rows["control_cycle, %s: worst share of 84 MHz M3 @ 1 kHz" % read]
+        assert share.value == pytest.approx(10.0) and share.target == 10.0
+        assert share.detail == "high bound; buffer model 6.0 %, low 5.0 %"
+    loop = rows["longest loop() call, 40-waypoint upload/commit/run/stop"]
+    assert loop.value == pytest.approx(3.0) and loop.target == m3emu.LOOP_BUDGET_MS
+    assert loop.detail.startswith("high bound; in 'upload+commit': 84000 instructions, buffer model 2.0 ms")
+    assert rows["stack high-water: control_cycle()"].value == 512
+    assert rows["stack high-water: loop()"].value == 900
+    assert rows["stack need: loop() + control interrupt"].value == 512 + 900 + 32
+
+
+@pytest.mark.parametrize("read", ["fast sync read", "sync read"])
+def test_bench_rows_refuse_a_chain_on_the_other_read(monkeypatch, read):
+    # the servos say 52 (Fast Sync Read) or 44 (Sync Read only): a chain on the other one is refused, by name
+    _patched(monkeypatch, fast=lambda servo_firmware: read == "sync read")
+    with pytest.raises(m3emu.M3Error, match="the chain did not use the %s it was set up for" % read):
+        m3emu.bench_rows(_Row, cycles=10, waypoints=40)
+
+
+def test_console_takes_input_up_to_its_buffer_and_refuses_more():
+    elf = m3emu.build()
+    b = m3emu.Bench(elf)
+    cap = b.img.symbols["bench_in"][1]
+    assert cap >= 64
+    b.type(b"x" * (cap - 1))
+    b.type(b"y")                                   # exactly full is accepted
+    assert b.counter("in_len") == cap
+    with pytest.raises(m3emu.M3Error, match="console input over %d bytes" % cap):
+        b.type(b"z")
+
+
+def test_a_hook_unicorn_refuses_is_an_error_naming_it(monkeypatch):
+    from unicorn.unicorn_py3 import unicorn as ucpy
+    elf = m3emu.build()
+    monkeypatch.setattr(ucpy.uclib, "uc_hook_add", lambda *args: 5)    # UC_ERR_HOOK... any non-zero code
+    with pytest.raises(m3emu.M3Error, match=r"uc_hook_add\(\d+\) failed: 5"):
+        m3emu.Bench(elf)
