@@ -67,6 +67,14 @@ def test_build_compiles_and_links_then_redoes_only_what_changed(tmp_path):
     assert "-Wshadow" in open(os.path.join(out, "flags.stamp")).read()
 
 
+@pytest.mark.skipif(shutil.which("arm-none-eabi-g++") is None, reason="no arm-none-eabi-g++")
+def test_a_link_that_fails_is_an_error_with_the_linkers_words(tmp_path):
+    root = _fake_root(tmp_path)
+    (root / "firmware" / "lib" / "one" / "one.cpp").write_text("int two(int x) { return x + 2; }\n")
+    with pytest.raises(m3emu.M3Error, match=r"(?s)linking the bench image:.*one\(int\)"):
+        m3emu.build(root=str(root), out=str(tmp_path / "out"))
+
+
 def test_flags_change_is_seen_whichever_way_the_stamp_sorts(tmp_path):
     # a stamp whose text sorts after the flags now (a flag removed, say) is a change too
     root = _fake_root(tmp_path)
@@ -143,7 +151,8 @@ def test_bench_rows_say_each_reads_figures(monkeypatch):
         assert share.detail == "high bound; buffer model 6.0 %, low 5.0 %"
     loop = rows["longest loop() call, 40-waypoint upload/commit/run/stop"]
     assert loop.value == pytest.approx(3.0) and loop.target == m3emu.LOOP_BUDGET_MS
-    assert loop.detail.startswith("high bound; in 'upload+commit': 84000 instructions, buffer model 2.0 ms")
+    assert loop.detail == ("high bound; in 'upload+commit': 84000 instructions, buffer model 2.0 ms, low 1.0 ms; "
+                           "longest per step: put 0.30, upload+commit 3.00")
     assert rows["stack high-water: control_cycle()"].value == 512
     assert rows["stack high-water: loop()"].value == 900
     assert rows["stack need: loop() + control interrupt"].value == 512 + 900 + 32
