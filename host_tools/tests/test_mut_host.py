@@ -1,0 +1,50 @@
+"""Small host-side behaviours `make mutants` found untested (docs/testing.md):
+the --host port check's message (perseus.cli.arm) and the live scene's
+frame transforms (perseus.armscene), read back from an MCAP sink."""
+import math
+
+import pytest
+from mcap.reader import make_reader
+
+from perseus import units
+from perseus.cli import arm
+from perseus.cli.arm import split_host
+
+
+@pytest.mark.parametrize("text", ["arm:0", "arm:65536", "arm:http", "arm:"])
+def test_a_bad_host_port_is_refused_naming_it(text):
+    with pytest.raises(arm.UsageError) as e:
+        split_host(text)
+    assert str(e.value) == "--host: port %r is not a number 1-65535" % text.split(":")[1]
+
+
+def test_host_port_parts():
+    assert split_host("10.0.0.2:8000") == ("10.0.0.2", 8000)
+    assert split_host("arm.local") == ("arm.local", arm.DEFAULT_TCP_PORT)
+
+
+def test_live_scene_transforms_turn_about_z_by_the_joint_angles(tmp_path):
+    import foxglove
+    from foxglove import messages as fm
+    from perseus.armscene import ArmScene
+    ctx = foxglove.Context()
+    path = tmp_path / "live.mcap"
+    writer = foxglove.open_mcap(str(path), context=ctx)
+    scene = ArmScene(ctx)
+    present = [2048 + 300, 2048 - 700, 2048 + 1000, 1500]
+    scene.publish(5 * 10**9, [None] * 4, present)
+    writer.close()
+    with open(path, "rb") as f:
+        tf = [m for _, ch, m in make_reader(f).iter_messages() if ch.topic == "/tf"]
+    assert len(tf) == 1
+    stamp = fm.Timestamp(sec=5, nsec=0)
+    want = []
+    for k, (parent, child, xyz) in enumerate(scene.origins):
+        th = math.radians(units.joint_count_to_deg(present[k])) if k < 3 else 0.0
+        # a turn of the joint by th about the frames' z axis (the URDF's -z: count up is clockwise)
+        want.append(fm.FrameTransform(timestamp=stamp, parent_frame_id=parent, child_frame_id=child,
+                                      translation=fm.Vector3(x=xyz[0], y=xyz[1], z=xyz[2]),
+                                      rotation=fm.Quaternion(x=0.0, y=0.0, z=math.sin(-th / 2),
+                                                             w=math.cos(-th / 2))))
+    assert len(want) == 4
+    assert tf[0].data == fm.FrameTransforms(transforms=want).encode()
