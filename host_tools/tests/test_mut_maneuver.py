@@ -1,0 +1,34 @@
+"""Maneuver files and the linear timing (perseus.maneuver) on the cases
+`make mutants` found untested (docs/testing.md): an even number of states,
+the smallest state count, a pose line with too many values."""
+import pytest
+
+from perseus import maneuver as man
+from perseus import units
+from perseus.errors import FileFormatError
+
+BASE = """name LIN
+timing linear
+gripper closed
+pose 0.0 0 0 0
+pose 1.0 30 -60 90
+"""
+
+
+def test_linear_timing_spaces_even_state_counts_equally_to_the_last_pose():
+    traj = man.generate(man.parse_maneuver(BASE + "states 4\n"))
+    assert traj.t_ms == [0, 333, 667, 1000]
+    want = [[units.joint_deg_to_count(f * d) for d in (30, -60, 90)] for f in (0, 1 / 3, 2 / 3, 1)]
+    assert [row[:3] for row in traj.counts] == want
+
+
+def test_two_states_are_the_smallest_maneuver():
+    traj = man.generate(man.parse_maneuver(BASE + "states 2\n"))
+    assert traj.t_ms == [0, 1000]
+    with pytest.raises(FileFormatError, match=r"states: 1 out of range 2\.\.1024"):
+        man.parse_maneuver(BASE + "states 1\n")
+
+
+def test_a_pose_line_with_five_values_is_refused():
+    with pytest.raises(FileFormatError, match=r"pose: expected 't R0 R1 R2' \(seconds, degrees\), got 5 values"):
+        man.parse_maneuver(BASE + "pose 2.0 1 2 3 4\n")
