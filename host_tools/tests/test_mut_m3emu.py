@@ -184,3 +184,11 @@ def test_a_hook_unicorn_refuses_is_an_error_naming_it(monkeypatch):
     monkeypatch.setattr(ucpy.uclib, "uc_hook_add", lambda *args: 5)    # UC_ERR_HOOK... any non-zero code
     with pytest.raises(m3emu.M3Error, match=r"uc_hook_add\(\d+\) failed: 5"):
         m3emu.Bench(elf)
+
+
+def test_a_marker_code_the_host_does_not_know_is_an_error_naming_it():
+    from unicorn import arm_const
+    b = m3emu.Bench(m3emu.build())
+    b.mu.reg_write(arm_const.UC_ARM_REG_R0, 99)
+    with pytest.raises(m3emu.M3Error, match=r"unexpected bench_mark\(99\)"):
+        b._on_mark(b.mu, b.img.addr("bench_mark") & ~1, 2, None)
