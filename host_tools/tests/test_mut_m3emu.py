@@ -192,3 +192,16 @@ def test_a_marker_code_the_host_does_not_know_is_an_error_naming_it():
     b.mu.reg_write(arm_const.UC_ARM_REG_R0, 99)
     with pytest.raises(m3emu.M3Error, match=r"unexpected bench_mark\(99\)"):
         b._on_mark(b.mu, b.img.addr("bench_mark") & ~1, 2, None)
+
+
+def test_cycle_figures_of_a_run_that_ends_on_a_counted_cycle():
+    # the window's goal moves run from the loop before its first cycle to the call after
+    # its last: when the run ends on that cycle, to the cycle itself
+    calls = [m3emu.Call("loop", 0, "warm-up", 500, 500, 600, 700, 5, 1, 800, 0, goals=7)]
+    for k in range(4):
+        calls.append(m3emu.Call("cycle", k, "smooth", 3000 + k, 4200, 5040, 6000 + k, 120, 30, 512, 0, goals=8 + k))
+    b = _FakeBench(calls, {"sync_writes": 4, "sync_reads": 0, "fast_sync_reads": 4})
+    c = m3emu.cycle_figures(b)
+    assert c["n"] == 4 and c["goal_changes"] == 11 - 7
+    assert c["worst"].index == 3 and c["instr_max"] == 3003
+    assert c["loop_stack_max"] == 800
