@@ -205,3 +205,4 @@ def test_cycle_figures_of_a_run_that_ends_on_a_counted_cycle():
     assert c["n"] == 4 and c["goal_changes"] == 11 - 7
     assert c["worst"].index == 3 and c["instr_max"] == 3003
     assert c["loop_stack_max"] == 800
+    assert (c["instr_mean"], c["lo_mean"], c["sim_mean"], c["hi_mean"]) == (3001.5, 4200, 5040, 6001.5)

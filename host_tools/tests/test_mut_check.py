@@ -1,0 +1,23 @@
+"""The checker (perseus.check) on the edges `make mutants` found untested
+(docs/testing.md): the top of the 0..4095 count range, a configuration
+that starts with a byte-order mark."""
+import pytest
+
+from perseus import check as chk
+from perseus.trajectory import Trajectory
+
+
+def _kinds(rows):
+    vs = chk.check(Trajectory(t_ms=[1000 * k for k in range(len(rows))], counts=[list(r) for r in rows]))
+    return [(v.check, v.channel, v.waypoint) for v in vs if v.check in ("range", "joint_limit", "gripper")]
+
+
+def test_count_4095_is_inside_the_count_range_and_beyond_the_limits():
+    assert _kinds([[2048, 2048, 2048, 1], [4095, 2048, 2048, 4095]]) == [("joint_limit", "R0", 1),
+                                                                         ("gripper", "GRIP", 1)]
+    assert _kinds([[2048, 2048, 2048, 1], [4096, 2048, 2048, 1]]) == [("range", "R0", 1)]
+
+
+def test_a_configuration_with_a_byte_order_mark_still_sets_its_first_key():
+    lim = chk.config_limits("\ufefflink0_mm = 120\nlink1_mm = 150\n")
+    assert (lim.geometry.l0, lim.geometry.l1) == pytest.approx((0.120, 0.150))
