@@ -206,3 +206,16 @@ def test_cycle_figures_of_a_run_that_ends_on_a_counted_cycle():
     assert c["worst"].index == 3 and c["instr_max"] == 3003
     assert c["loop_stack_max"] == 800
     assert (c["instr_mean"], c["lo_mean"], c["sim_mean"], c["hi_mean"]) == (3001.5, 4200, 5040, 6001.5)
+    assert (c["cpi_lo"], c["cpi_sim"], c["cpi_hi"]) == pytest.approx((4200 / 3001.5, 5040 / 3001.5, 6001.5 / 3001.5))
+    lines = m3emu.report_lines(c, [])
+    assert lines[5] == "  stack high-water: control_cycle 512 B, loop() 800 B in that run"
+    assert lines[6] == "  chain: 4 goal writes and 4 reads in all; goals moved in 4 of the 4 cycles counted"
+
+
+def test_the_swing_starts_and_ends_at_rest_where_the_fake_arm_rests():
+    text = m3emu.swing_ptrj(41, 100, "SW").decode()
+    rows = [line.split() for line in text.splitlines() if line[:1].isdigit()]
+    assert len(rows) == 41 and rows[0][0] == "0" and rows[-1][0] == "4000"
+    assert rows[0][1:] == ["2048", "2048", "2048", "1"] and rows[-1][1:] == ["2048", "2048", "2048", "1"]
+    mid = [int(v) for v in rows[20][1:]]       # 2 s in, full swing: R2 and the gripper away from rest
+    assert mid[2] < 2048 - 50 and mid[3] > 1 + 50
