@@ -1,0 +1,11 @@
+"""PERSEUS.CFG values as perseus.config reads them, on an edge `make mutants`
+found untested (docs/testing.md), as the device's config_check sees it too: a quoted value whose last character is a
+backslash is unclosed, not an escape past the end of the line."""
+from perseus import config
+
+
+def test_a_quoted_value_ending_in_a_backslash_is_unclosed():
+    rep = config.parse('wifi_ssid = "lab\\\nwifi_password = "password\\\\"\n')
+    errs = [(p.line, p.key, p.message) for p in rep.problems if p.severity == "error"]
+    assert errs == [(1, "wifi_ssid", "missing closing '\"' (entry ignored)")]
+    assert "wifi_ssid" not in rep.values and rep.values["wifi_password"] == "password\\"
