@@ -200,6 +200,17 @@ def test_bad_commands_are_refused_before_sending(device):
     dev.finish()
 
 
+def test_a_command_of_the_devices_longest_line_is_sent_whole(device):
+    long = "log " + "x" * 116                      # 120 characters: the device's line limit
+    def script(dev):
+        assert dev.line() == long
+        dev.send("error no such log")
+    dev, arm = device(script)
+    with pytest.raises(LinkError, match="no such log"):
+        arm.command(long)
+    dev.finish()
+
+
 # --- events
 
 def test_read_event_waits_and_times_out(device):
