@@ -46,3 +46,17 @@ def test_an_error_in_a_log_transcript_is_the_arms_answer():
     with pytest.raises(PerseusError) as e:
         arm.transcript_to_log("log R00001\nerror no such log\n", source="t.txt")
     assert "t.txt: the arm answered 'error no such log'" in str(e.value)
+
+
+def _log(rows):
+    lines = ["# PERSEUS run log R00001: trajectory T, mode smooth", ",".join(runlog.BASE_COLUMNS)]
+    lines += ["%d,%d,%d,2048,2048,2048,1,2048,2048,2048,1,15" % r for r in rows]
+    return runlog.parse("\n".join(lines) + "\n# end: %d samples, 0 dropped, 0 write errors\n" % len(rows))
+
+
+def test_run_time_starts_at_zero_and_bridges_a_phase_change_by_cycles():
+    # t_ms restarts at a phase change; the cycles between the rows (10 ms each) bridge it,
+    # inside a phase t_ms counts (a 12 ms step stays 12 ms)
+    log = _log([(500, 50, 1), (510, 51, 1), (520, 52, 1), (0, 53, 2), (12, 54, 2), (20, 55, 2), (0, 56, 3)])
+    assert log.period_ms() == 10.0
+    assert log.run_ms() == [0, 10, 20, 30, 42, 50, 60]
