@@ -21,3 +21,12 @@ def test_count_4095_is_inside_the_count_range_and_beyond_the_limits():
 def test_a_configuration_with_a_byte_order_mark_still_sets_its_first_key():
     lim = chk.config_limits("\ufefflink0_mm = 120\nlink1_mm = 150\n")
     assert (lim.geometry.l0, lim.geometry.l1) == pytest.approx((0.120, 0.150))
+
+
+def test_a_count_of_4095_is_a_position_in_a_file_and_4096_is_not():
+    from perseus import trajectory as trj
+    text = "PTRJ 1\nactuators 1 2 3 4\nunits ms count\nwaypoints 2\n0 2048 2048 2048 1\n1000 4095 2048 2048 %d\nend\n"
+    assert trj.parse_ptrj(text % 1).counts[1] == [4095, 2048, 2048, 1]
+    with pytest.raises(trj.FileFormatError, match="gripper count 4096 is not a position") as e:
+        trj.parse_ptrj(text % 4096)
+    assert e.value.line == 6

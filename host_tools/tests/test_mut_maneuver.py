@@ -32,3 +32,9 @@ def test_two_states_are_the_smallest_maneuver():
 def test_a_pose_line_with_five_values_is_refused():
     with pytest.raises(FileFormatError, match=r"pose: expected 't R0 R1 R2' \(seconds, degrees\), got 5 values"):
         man.parse_maneuver(BASE + "pose 2.0 1 2 3 4\n")
+
+
+def test_a_pose_angle_beyond_180_degrees_is_refused_naming_joint_and_line():
+    with pytest.raises(FileFormatError, match=r"R1 angle 200 deg: expected -180 < angle < 180") as e:
+        man.parse_maneuver(BASE.replace("pose 1.0 30 -60 90", "pose 1.0 30 200 90"))
+    assert e.value.line == 5
