@@ -30,3 +30,8 @@ def test_a_count_of_4095_is_a_position_in_a_file_and_4096_is_not():
     with pytest.raises(trj.FileFormatError, match="gripper count 4096 is not a position") as e:
         trj.parse_ptrj(text % 4096)
     assert e.value.line == 6
+
+
+def test_clearances_are_said_in_mm_with_one_decimal_rounded_half_up():
+    assert [chk._mm_text(um) for um in (1234, 1250, 1249, 0, -30, 29999)] == ["1.2", "1.3", "1.2", "0.0", "0.0",
+                                                                            "30.0"]

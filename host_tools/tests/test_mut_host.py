@@ -1,6 +1,7 @@
 """Small host-side behaviours `make mutants` found untested (docs/testing.md):
 the --host port check's message (perseus.cli.arm) and the live scene's
 frame transforms (perseus.armscene), read back from an MCAP sink."""
+import json
 import math
 
 import pytest
@@ -35,8 +36,13 @@ def test_live_scene_transforms_turn_about_z_by_the_joint_angles(tmp_path):
     scene.publish(5 * 10**9, [None] * 4, present)
     writer.close()
     with open(path, "rb") as f:
-        tf = [m for _, ch, m in make_reader(f).iter_messages() if ch.topic == "/tf"]
+        msgs = [(ch.topic, m) for _, ch, m in make_reader(f).iter_messages()]
+    tf = [m for topic, m in msgs if topic == "/tf"]
     assert len(tf) == 1
+    live = [json.loads(m.data) for topic, m in msgs if topic == "/perseus/live"]
+    # no goal sent yet: null goals, no tracking error, and no waypoint (-1)
+    assert len(live) == 1 and live[0]["waypoint"] == -1 and live[0]["goal_deg"] == [None] * 4
+    assert live[0]["error_deg"] == [0.0, 0.0, 0.0] and live[0]["cycle"] == 0
     stamp = fm.Timestamp(sec=5, nsec=0)
     want = []
     for k, (parent, child, xyz) in enumerate(scene.origins):
