@@ -42,3 +42,16 @@ def test_arm_points_follow_the_links_from_the_mount():
     # the whole arm turns and moves with the base
     moved = viz.arm_points(_P, (1.0, 1.0, math.pi), [0.0, math.pi / 2, -math.pi / 2])
     assert np.allclose(moved, [(1.0 - x, 1.0 - y) for x, y in pts])
+
+
+def test_animation_frames_of_a_still_scene_are_spread_by_time():
+    # nothing moves: the frames fall evenly in time, from the first sample to the last
+    from types import SimpleNamespace
+    import numpy as np
+    from perseus.dynamics.viz import frame_indices
+    n = 101
+    res = SimpleNamespace(t=np.linspace(0.0, 1.0, n), joints=np.zeros((n, 3)), v1=np.zeros((n, 3)), v2=None,
+                          seams=[])
+    idx = frame_indices(res, frames=11)
+    assert len(idx) == 11 and idx[0] == 0 and idx[-1] == n - 1
+    assert all(abs(i - 10 * k) <= 1 for k, i in enumerate(idx))     # even, up to the sums' rounding
