@@ -42,7 +42,8 @@ def test_live_scene_transforms_turn_about_z_by_the_joint_angles(tmp_path):
     live = [json.loads(m.data) for topic, m in msgs if topic == "/perseus/live"]
     # no goal sent yet: null goals, no tracking error, and no waypoint (-1)
     assert len(live) == 1 and live[0]["waypoint"] == -1 and live[0]["goal_deg"] == [None] * 4
-    assert live[0]["error_deg"] == [0.0, 0.0, 0.0] and live[0]["cycle"] == 0
+    assert live[0]["error_deg"] == [0.0, 0.0, 0.0]
+    assert (live[0]["cycle"], live[0]["t_ms"], live[0]["phase"], live[0]["health"]) == (0, 0, "", 0)
     stamp = fm.Timestamp(sec=5, nsec=0)
     want = []
     for k, (parent, child, xyz) in enumerate(scene.origins):
