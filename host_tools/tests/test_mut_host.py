@@ -55,3 +55,13 @@ def test_live_scene_transforms_turn_about_z_by_the_joint_angles(tmp_path):
                                                              w=math.cos(-th / 2))))
     assert len(want) == 4
     assert tf[0].data == fm.FrameTransforms(transforms=want).encode()
+
+
+def test_the_urdf_turns_every_arm_joint_about_the_unit_minus_z_axis():
+    # a positive joint angle turns toward +x, clockwise seen from above (perseus.urdf)
+    import xml.etree.ElementTree as ET
+    from perseus import urdf
+    joints = [j for j in ET.fromstring(urdf.urdf_text()).iter("joint") if j.get("type") == "revolute"]
+    assert len(joints) == 3
+    for j in joints:
+        assert [float(v) for v in j.find("axis").get("xyz").split()] == [0.0, 0.0, -1.0]

@@ -71,8 +71,9 @@ def test_build_compiles_and_links_then_redoes_only_what_changed(tmp_path):
 def test_a_link_that_fails_is_an_error_with_the_linkers_words(tmp_path):
     root = _fake_root(tmp_path)
     (root / "firmware" / "lib" / "one" / "one.cpp").write_text("int two(int x) { return x + 2; }\n")
-    with pytest.raises(m3emu.M3Error, match=r"(?s)linking the bench image:.*one\(int\)"):
+    with pytest.raises(m3emu.M3Error, match=r"(?s)linking the bench image:.*one\(int\)") as e:
         m3emu.build(root=str(root), out=str(tmp_path / "out"))
+    assert "b'" not in str(e.value) and "\\n" not in str(e.value)    # the linker's own lines, as text
 
 
 def test_flags_change_is_seen_whichever_way_the_stamp_sorts(tmp_path):
