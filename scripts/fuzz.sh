@@ -44,7 +44,7 @@ fi
 # library, half-written by someone, then does not stop the fuzzing).
 # (common holds the text builder and the version, which every library uses)
 declare -A needs=([dxl_status]="dxl common" [dxl_master]="dxl common" [link_command]="link crypto common"
-                  [link_hub]="link crypto common" [traj]="traj common" [settings]="settings store traj common")
+                  [link_hub]="link crypto common" [traj]="traj crypto common" [settings]="settings store traj crypto common")
 
 # --- build: a generated ninja file, so only what changed is compiled again
 mkdir -p "$out"
