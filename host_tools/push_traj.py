@@ -33,10 +33,10 @@ import zlib
 from perseus import check as chk                                    # noqa: E402
 from perseus import trajectory as trj                               # noqa: E402
 from perseus.errors import PerseusError                             # noqa: E402
-from perseus.link import Link, LinkError, LinkTimeout, check_name, parse_key, stored_name  # noqa: E402
+from perseus.link import Link, LinkError, LinkTimeout, check_name, parse_key, stored_name
+from perseus.link import split_host as link_split_host  # noqa: E402
 
 EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
-DEFAULT_TCP_PORT = 7777
 END_RE = re.compile(r"^run (finished|stopped|failed|refused) ")
 
 
@@ -96,12 +96,10 @@ def default_name(path, header_name=""):
 
 
 def split_host(text):
-    if ":" in text:
-        host, port = text.rsplit(":", 1)
-        if not port.isdigit() or not 0 < int(port) < 65536:
-            raise UsageError("--host: port %r is not a number 1-65535" % port)
-        return host, int(port)
-    return text, DEFAULT_TCP_PORT
+    try:
+        return link_split_host(text)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 def read_key(path):

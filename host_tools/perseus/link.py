@@ -106,6 +106,19 @@ def parse_key(key):
     return key
 
 
+DEFAULT_TCP_PORT = 7777  # the configuration's tcp_port default
+
+
+def split_host(text, default_port=DEFAULT_TCP_PORT):
+    """HOST[:PORT] as (host, port); ValueError naming a bad port."""
+    if ":" in text:
+        host, port = text.rsplit(":", 1)
+        if not port.isdigit() or not 0 < int(port) < 65536:
+            raise ValueError("--host: port %r is not a number 1-65535" % port)
+        return host, int(port)
+    return text, default_port
+
+
 def udp_stop(host, port, timeout=1.0, every=0.1):
     """`stop` as a UDP datagram to the link port, sent again every `every`
     seconds until the device answers; the answer (``ok stopped: ...``).

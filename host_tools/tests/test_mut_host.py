@@ -21,7 +21,7 @@ def test_a_bad_host_port_is_refused_naming_it(text):
 
 def test_host_port_parts():
     assert split_host("10.0.0.2:8000") == ("10.0.0.2", 8000)
-    assert split_host("arm.local") == ("arm.local", arm.DEFAULT_TCP_PORT)
+    assert split_host("arm.local") == ("arm.local", 7777)
 
 
 def test_live_scene_transforms_turn_about_z_by_the_joint_angles(tmp_path):

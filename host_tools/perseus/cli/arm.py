@@ -13,9 +13,9 @@ from .. import runlog, units
 from ..errors import PerseusError
 from ..files import write_atomic
 from ..link import Link, LinkError, LinkTimeout, parse_key, udp_stop
+from ..link import split_host as link_split_host
 
 EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT, EXIT_LINK = 0, 1, 2, 3
-DEFAULT_TCP_PORT = 7777
 
 
 class UsageError(Exception):
@@ -41,12 +41,10 @@ def parser(prog, description, key=True):
 
 
 def split_host(text):
-    if ":" in text:
-        host, port = text.rsplit(":", 1)
-        if not port.isdigit() or not 0 < int(port) < 65536:
-            raise UsageError("--host: port %r is not a number 1-65535" % port)
-        return host, int(port)
-    return text, DEFAULT_TCP_PORT
+    try:
+        return link_split_host(text)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 def read_key(path):
