@@ -3,7 +3,10 @@ it as unicorn's block hook, with the per-instruction cycle table of the image.
 
 Runs on the developer's PC, inside the virtual Due's process. Cycles per instruction come
 from host_tools/perseus/m3emu.py's Cortex-M3 cost model (TRM minimum at zero wait states), so
-the bench and the virtual Due count alike."""
+the bench and the virtual Due count alike; bound="high" takes the model's high bound instead
+(TRM maximum, flash wait states on literal loads and taken branches, 5 cycles per 16-byte line
+at the least), as the bench's verdicts do. Flash data reads through a register are not seen
+by a block hook: the virtual Due's high bound leaves their wait states out."""
 import ctypes
 import os
 import subprocess
@@ -43,7 +46,7 @@ def build_hook(out_dir):
 class Clock(object):
     """cycles / instr / blocks of the running image, and the deadline that ends a slice."""
 
-    def __init__(self, mu, image, flash_base, flash_size, out_dir):
+    def __init__(self, mu, image, flash_base, flash_size, out_dir, bound="low"):
         from unicorn import UC_HOOK_BLOCK
         from unicorn.unicorn_py3 import unicorn as ucpy
         n = flash_size // 2
@@ -53,14 +56,18 @@ class Clock(object):
             if flash_base <= a < flash_base + flash_size:
                 i = (a - flash_base) >> 1
                 self._len[i] = ln
-                self._cyc[i] = max(1, m3emu.instr_cost(mn, ops, False)[0])
+                lo, hi = m3emu.instr_cost(mn, ops, False)
+                if bound == "high":   # a literal load reads flash: its wait states
+                    hi += m3emu.FWS if "[pc" in ops else 0
+                self._cyc[i] = max(1, min(255, hi if bound == "high" else lo))
         lib = ctypes.CDLL(build_hook(out_dir))
         self._lib = lib
         lib.vdue_clock_ptr.restype = ctypes.c_void_p
         lib.vdue_clock_setup.argtypes = [ctypes.c_uint32, ctypes.c_uint32, ctypes.c_void_p, ctypes.c_void_p,
-                                         ctypes.c_void_p]
+                                         ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint32]
         lib.vdue_clock_setup(flash_base, flash_size, ctypes.addressof(self._len), ctypes.addressof(self._cyc),
-                             ctypes.cast(ucpy.uclib.uc_emu_stop, ctypes.c_void_p))
+                             ctypes.cast(ucpy.uclib.uc_emu_stop, ctypes.c_void_p),
+                             3 + m3emu.FWS if bound == "high" else 1, m3emu.FLASH_ACCESS if bound == "high" else 0)
         self.c = _Clock.from_address(lib.vdue_clock_ptr())
         h = ctypes.c_size_t()
         err = ucpy.uclib.uc_hook_add(mu._uch, ctypes.byref(h), UC_HOOK_BLOCK,

@@ -63,7 +63,7 @@ def one_run(a, baud, traj_path, elf, traj):
     t0 = time.monotonic()
     vd = subprocess.Popen([PY, os.path.join(HERE, "run.py"), elf, "--card", card, "--new-card", cfg, "--chain",
                            "--bus-baud", str(baud), "--wifi", "--realtime", "--record", rec,
-                           "--seconds", "600", "--wall", "400"], stdout=vlog, stderr=subprocess.STDOUT)
+                           "--seconds", "600", "--wall", "400"] + (["--profile-isr"] if a.profile_isr else []), stdout=vlog, stderr=subprocess.STDOUT)
     pushed = []
     try:
         port = None
@@ -137,6 +137,8 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join(ROOT, "due_sim_out"))
     ap.add_argument("--bauds", default="1000000,57600", help="bus rates, comma-separated (default 1000000,57600)")
     ap.add_argument("--preset", choices=("push", "swing"), default="push")
+    ap.add_argument("--profile-isr", action="store_true",
+                    help="the virtual Due's log says where each kind of control cycle spends its cycles")
     a = ap.parse_args(argv)
     try:
         bauds = [int(b) for b in a.bauds.split(",") if b.strip()]

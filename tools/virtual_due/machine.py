@@ -22,6 +22,7 @@ from unicorn import arm_const as A
 
 from . import clock as clock_mod
 from . import cortex
+from . import cycle_kinds
 from . import peripherals as P
 from . import sdcard
 from . import usart
@@ -36,6 +37,7 @@ SLICE_CYCLES = 84000        # at most 1 ms of simulated time per slice (host I/O
 WFI = 0xBF30
 
 EXC_NAMES = {15: "SysTick", 14: "PendSV", 11: "SVCall"}
+TC5_EXC = 16 + 32          # the control timer's exception number
 IRQ_NAMES = {8: "UART", 17: "USART0", 24: "SPI0", 32: "TC5", 40: "UOTGHS", 41: "TRNG"}
 
 
@@ -44,7 +46,8 @@ class DueFailure(Exception):
 
 
 class VirtualDue(object):
-    def __init__(self, elf, out_dir=None, seed=1, console_echo=None, chain=None, card=None, wifi=None):
+    def __init__(self, elf, out_dir=None, seed=1, console_echo=None, chain=None, card=None, wifi=None,
+                 profile_isr=False, bound="low"):
         self.elf = elf
         self.img = m3emu.image(elf)
         self.out_dir = out_dir or os.path.join(os.path.dirname(os.path.abspath(elf)), "virtual_due")
@@ -63,7 +66,8 @@ class VirtualDue(object):
                 ctypes.memmove(ctypes.addressof(self._flash) + addr - FLASH_BASE, data, len(data))
             else:
                 raise DueFailure("segment at 0x%08x is not in flash" % addr)
-        self.clock = clock_mod.Clock(mu, self.img, FLASH_BASE, FLASH_SIZE, self.out_dir)
+        self.bound = bound        # the cost model's bound the clock counts (clock.py)
+        self.clock = clock_mod.Clock(mu, self.img, FLASH_BASE, FLASH_SIZE, self.out_dir, bound)
         self.scs = cortex.Scs(self)
         self.console_out = bytearray()
         self.console_echo = console_echo
@@ -75,6 +79,7 @@ class VirtualDue(object):
         self.isr_max = {}         # exception -> longest entry-to-exit, cycles
         self.isr_count = {}
         self.isr_max_since = {}   # the same, since mark() (e.g. after the chain's bring-up)
+        self.kinds = cycle_kinds.CycleKinds()   # the control interrupt per cycle kind
         self._stop_reason = None
         self._in_run = False
         self.models = []
@@ -123,6 +128,12 @@ class VirtualDue(object):
         self._loop_hist = {}
         self.loop_calls = 0
         self._loop_mark = None
+        # profile_isr: where each control interrupt's cycles go, per function (a Python block
+        # hook: slow, for finding a long cycle, not for the figures' runs)
+        self._profile = {} if profile_isr else None
+        self._profile_at = 0
+        if profile_isr:
+            mu.hook_add(uc.UC_HOOK_BLOCK, self._on_profile_block)
         if "_Z14serialEventRunv" in self.img.symbols:
             a = self.img.addr("_Z14serialEventRunv") & ~1
             mu.hook_add(uc.UC_HOOK_CODE, self._on_loop_mark, begin=a, end=a)
@@ -209,9 +220,15 @@ class VirtualDue(object):
     def on_exception_entry(self, e):
         self.isr_open[e] = self.now
         self.isr_count[e] = self.isr_count.get(e, 0) + 1
+        if e == TC5_EXC:
+            self.kinds.enter(self.now)
+            if self._profile is not None:
+                self._profile, self._profile_at = {}, self.now
 
     def on_exception_return(self, e):
         t0 = self.isr_open.pop(e, None)
+        if e == TC5_EXC:
+            self.kinds.exit(self.now, self._profile)
         if t0 is not None:
             d = self.now - t0
             if d > self.isr_max.get(e, 0):
@@ -230,6 +247,14 @@ class VirtualDue(object):
             self.loop_calls += 1
         self._loop_hist = {}
         self._loop_mark = (now, asleep)
+
+    def _on_profile_block(self, mu, addr, size, _):
+        if TC5_EXC not in self.isr_open:
+            return
+        now = self.now
+        f = self.img.function_at(addr)
+        self._profile[f] = self._profile.get(f, 0) + now - self._profile_at
+        self._profile_at = now
 
     def _on_intr(self, mu, intno, _):
         if intno == cortex.EXCP_EXCEPTION_EXIT:

@@ -61,6 +61,14 @@ def report(due, wall):
     if due.isr_max_since.get(tc5) is not None and due.isr_max_since.get(tc5) != due.isr_max.get(tc5):
         lines.append("virtual-due: TC5 (control) after the bring-up: longest %.1f us (%d cycles)" % (
             due.isr_max_since[tc5] * 1e6 / 84e6, due.isr_max_since[tc5]))
+    for kind, n, longest, at in due.kinds.table():
+        lines.append("virtual-due: control cycle %s: %d, longest %.1f us (%d cycles) at %.3f s" % (
+            kind, n, longest / 84.0, longest, at / 84e6))
+        prof = due.kinds.profiles.get(kind)
+        if prof:
+            top = sorted(prof.items(), key=lambda kv: -kv[1])[:10]
+            lines.append("virtual-due:   where: %s" % ", ".join(
+                "%s %d" % (cortex_free_name(f), c) for f, c in top))
     fb = due.usart.first_byte_delay
     if fb:
         lines.append("virtual-due: first start bit on the bus after the control interrupt's entry: %.1f-%.1f us "
@@ -99,6 +107,10 @@ def main(argv=None):
     ap.add_argument("--realtime", action="store_true", help="simulated time no faster than wall time")
     ap.add_argument("--wifi", action="store_true", help="the WiFi shield, its server bridged to localhost")
     ap.add_argument("--record", help="with --chain: write the emulator's record here at the end (CSV, as the rig's)")
+    ap.add_argument("--bound", choices=("low", "high"), default="low",
+                    help="the cost model's bound the clock counts (default low; high: the bench's verdicts)")
+    ap.add_argument("--profile-isr", action="store_true",
+                    help="report where the longest control interrupt of each kind spends its cycles (slower)")
     ap.add_argument("--tcp-port", type=int, default=0, help="with --wifi: the localhost port (default: any free)")
     try:
         args = ap.parse_args(argv)
@@ -145,7 +157,8 @@ def main(argv=None):
             except OSError:
                 pass
     shield = wifi.WifiShield(args.tcp_port) if args.wifi else None
-    due = VirtualDue(args.elf, seed=args.seed, console_echo=echo, chain=chain, card=args.card, wifi=shield)
+    due = VirtualDue(args.elf, seed=args.seed, console_echo=echo, chain=chain, card=args.card, wifi=shield,
+                     profile_isr=args.profile_isr, bound=args.bound)
     wall0 = time.monotonic()
     typed = [False]
     pending = (args.type or "").replace("\\n", "\n")

@@ -30,6 +30,7 @@ class Usart(Peripheral):
         self.tx_t = None          # cycle the byte at TPR started (None: line idle)
         self.burst = bytearray()
         self.burst_start = 0
+        self.burst_seq = None     # the control interrupt the burst started in (None: outside)
         self.rx_queue = []        # [(cycle its stop bit ends, byte)] in time order
         self.rhr = None
         self.csr_err = 0
@@ -72,6 +73,7 @@ class Usart(Peripheral):
             self.tx_t = now
             self.burst_start = now
             self.burst = bytearray()
+            self.burst_seq = self.due.kinds.open_seq
             t5 = self.due.isr_open.get(16 + 32)
             if t5 is not None:
                 self.first_byte_delay.append(now - t5)
@@ -94,6 +96,7 @@ class Usart(Peripheral):
         self.tx_t = None
         self.bursts += 1
         self.rts_high = (self.rts_high + [(self.burst_start, end)])[-16:]
+        self.due.kinds.burst(self.burst_seq, self.burst)
         if any(self.burst_start <= t - (self.byte_cycles() or 0) < end for t, _ in self.rx_queue):
             self.collisions += 1
         if self.chain is None or not self.burst:

@@ -3,8 +3,11 @@
  * unicorn's emulation loop (tools/virtual_due/clock.py loads it with ctypes).
  *
  * Each block adds its instructions' cycles (per-halfword table from the
- * image's disassembly, Cortex-M3 TRM minimum at zero wait states) plus one
- * cycle of pipeline refill when the block was reached by a taken branch.
+ * image's disassembly) plus the pipeline refill when the block was reached
+ * by a taken branch: the low bound, TRM minimum at zero wait states and a
+ * refill of 1; or the high bound, TRM maximum with the flash wait states on
+ * every literal load (in the table), a refill of 3 + FWS, and no block
+ * faster than its 128-bit flash lines take to fetch.
  * When the clock has reached the deadline the Python side set (the next
  * peripheral event, or "now" after a register write that changes what comes
  * next), the hook stops the emulation at the start of the next block, before
@@ -28,11 +31,16 @@ static vdue_clock g_clk;
 static const uint8_t* g_len; /* bytes of the instruction at each flash halfword, 0: not listed */
 static const uint8_t* g_cyc; /* its cycles */
 static uint32_t g_base, g_size;
+static uint32_t g_refill = 1;    /* cycles a taken branch adds */
+static uint32_t g_line = 0;      /* cycles per 16 bytes of code at the least (0: no floor) */
 static vdue_stop_fn g_stop;
 
 vdue_clock* vdue_clock_ptr(void) { return &g_clk; }
 
-void vdue_clock_setup(uint32_t base, uint32_t size, const uint8_t* len, const uint8_t* cyc, vdue_stop_fn stop) {
+void vdue_clock_setup(uint32_t base, uint32_t size, const uint8_t* len, const uint8_t* cyc, vdue_stop_fn stop,
+                      uint32_t refill, uint32_t line) {
+  g_refill = refill;
+  g_line = line;
   g_base = base;
   g_size = size;
   g_len = len;
@@ -62,7 +70,8 @@ void vdue_on_block(void* uc, uint64_t address, uint32_t size, void* user) {
     n = size / 2;
     c = n;
   }
-  if (addr != g_clk.end) c += 1; /* branch refill, the TRM's minimum */
+  if (g_line && c < (uint64_t)(size + 15) / 16 * g_line) c = (uint64_t)(size + 15) / 16 * g_line;
+  if (addr != g_clk.end) c += g_refill; /* branch refill */
   if (g_clk.cycles >= g_clk.deadline && !g_clk.hit) {
     /* stopped before this block runs: it is counted when the next slice executes it */
     g_clk.hit = 1;
