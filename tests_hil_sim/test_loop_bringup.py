@@ -55,9 +55,12 @@ def test_servos_left_by_another_program_are_rewritten_at_bring_up(loop_rig, monk
     _preset_chain(monkeypatch, FOREIGN)
     r = loop_rig(positions=lu.push_start_positions())
     _assert_drive(r.chain)
-    # every actuator's block 9..115 was read back after the writes
-    reads = {i["id"] for i in r.chain.record.instructions
-             if i["instruction"] == "read" and i["address"] == 9 and i["length"] == 107}
+    # every actuator's addresses 9..115 were read back after the writes (four block Reads each)
+    blocks = {}
+    for i in r.chain.record.instructions:
+        if i["instruction"] == "read":
+            blocks.setdefault(i["id"], set()).add((i["address"], i["length"]))
+    reads = {i for i, b in blocks.items() if b >= {(9, 23), (36, 28), (64, 36), (100, 16)}}
     assert reads == set(lu.IDS), "configuration read back from %s only" % sorted(reads)
     link = r.link()
     assert r.upload(link, "PUSH", lu.preset("push")).text.startswith("stored")

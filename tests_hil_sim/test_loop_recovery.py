@@ -108,9 +108,12 @@ def test_missing_servo_added_factory_new_is_configured_before_anything_moves(tmp
             a = r.chain.actuator(i)
             assert (a.read("homing_offset"), a.read("min_position_limit"), a.read("max_position_limit")) == (
                 0, 1024, 3072), i
-        # every actuator's configuration was read back (one block read each)
-        reads = {i["id"] for i in r.chain.record.instructions
-                 if i["instruction"] == "read" and i["address"] == 9 and i["length"] == 107}
+        # every actuator's configuration was read back (four block Reads each, 9..115)
+        blocks = {}
+        for i in r.chain.record.instructions:
+            if i["instruction"] == "read":
+                blocks.setdefault(i["id"], set()).add((i["address"], i["length"]))
+        reads = {i for i, b in blocks.items() if b >= {(9, 23), (36, 28), (64, 36), (100, 16)}}
         assert reads == set(lu.IDS), "configuration read back from %s only" % sorted(reads)
         state, st = _chain_state(link)
         assert state == "online", st.data

@@ -3,6 +3,7 @@
 // that name the actuator (and the baud) concerned.
 #include <gtest/gtest.h>
 
+#include "chain_plan.h"
 #include "chain_rig.h"
 
 using namespace chaintest;
@@ -341,5 +342,50 @@ TEST_F(Bringup, DriveLimitsAndGainsFollowTheConfiguration) {
     EXPECT_EQ(640, s.u16(A_POS_P_GAIN));
     EXPECT_EQ(5, s.u16(A_POS_I_GAIN));
     EXPECT_EQ(7, s.u16(A_POS_D_GAIN));
+  }
+}
+
+// The read-back is four block Reads, one a cycle (one 107-byte Read was
+// 12 k cycles of one control interrupt): every entry bring-up writes or a
+// read-back checks lies wholly in exactly one block, the blocks do not
+// overlap, and each reply fits the master's whole-packet chunk.
+TEST(ReadBack, EveryCheckedEntryInOneBlock) {
+  using namespace chain_plan;
+  auto in_one = [](const dxl::Entry& e) {
+    int n = 0;
+    for (uint8_t b = 0; b < kVerifyBlockCount; ++b)
+      if (e.address >= kVerifyBlocks[b].first && e.address + e.size <= kVerifyBlocks[b].first + kVerifyBlocks[b].len)
+        ++n;
+    return n;
+  };
+  for (uint8_t k = 0; k < kSettingCount; ++k) {
+    EXPECT_EQ(1, in_one(*kSettings[k].entry)) << kSettings[k].entry->name;
+    EXPECT_LT(verify_block_of(*kSettings[k].entry), kVerifyBlockCount) << kSettings[k].entry->name;
+  }
+  for (const Check& c : kBringupChecks) EXPECT_EQ(1, in_one(*c.entry)) << c.entry->name;
+  for (const Check& c : kTorqueOnChecks) EXPECT_EQ(1, in_one(*c.entry)) << c.entry->name;
+  for (uint8_t b = 0; b < kVerifyBlockCount; ++b) {
+    EXPECT_LE(dxl::STATUS_OVERHEAD + kVerifyBlocks[b].len, DXL_RX_CHUNK);
+    if (b > 0) EXPECT_GE(kVerifyBlocks[b].first, kVerifyBlocks[b - 1].first + kVerifyBlocks[b - 1].len);
+  }
+}
+
+// Each block is its own Read, and a bring-up sends every one of them to
+// every actuator, in block order.
+TEST(ReadBack, BringUpReadsEveryBlockFromEveryActuator) {
+  using namespace chain_plan;
+  ChainRig rig;
+  ChainJobResult r = rig.run_job(JOB_BRINGUP);
+  ASSERT_TRUE(r.ok) << r.message;
+  for (uint8_t id = 1; id <= 4; ++id) {
+    std::vector<uint16_t> firsts;
+    for (const PacketRec& p : rig.bus.packets)
+      if (p.inst == I_READ && p.id == id && p.params.size() == 4) {
+        firsts.push_back(static_cast<uint16_t>(p.params[0] | p.params[1] << 8));
+        const uint16_t len = static_cast<uint16_t>(p.params[2] | p.params[3] << 8);
+        ASSERT_EQ(kVerifyBlocks[firsts.size() - 1].len, len) << "ID " << int(id);
+      }
+    ASSERT_EQ(size_t(kVerifyBlockCount), firsts.size()) << "ID " << int(id);
+    for (uint8_t b = 0; b < kVerifyBlockCount; ++b) EXPECT_EQ(kVerifyBlocks[b].first, firsts[b]);
   }
 }

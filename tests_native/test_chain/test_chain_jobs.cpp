@@ -103,8 +103,8 @@ TEST_F(Jobs, ReadOfThePoseIsRetriedToo) {
   size_t before = rig.results.size();
   for (int i = 0; i < 200 && rig.results.size() == before; ++i) {
     // once ID 4's Bus Watchdog := 0 is out and its configuration read back
-    // (its second block read: bring-up's was the first), the next is the read
-    if (!armed && rig.bus.writes_to(A_WATCHDOG, 4).size() == 3 && rig.bus.count(I_READ, 4) == 2) {
+    // (its second read-back, four block Reads each: bring-up's was the first), the next is the read
+    if (!armed && rig.bus.writes_to(A_WATCHDOG, 4).size() == 3 && rig.bus.count(I_READ, 4) == 2 * 4) {
       rig.bus.servo(1).corrupt = 2;
       reads0 = rig.bus.count(I_SYNC_READ);
       armed = true;

@@ -34,11 +34,11 @@ class Recovery : public ChainTest {
     EXPECT_EQ(0, g.u8(A_RDT));
     EXPECT_EQ(PERSEUS_BUS_WATCHDOG_20MS, g.watchdog());
   }
-  // Reads of the configuration block (9..115) sent to id.
+  // Read-backs of the configuration (their first block, 9..31) sent to id.
   size_t verify_reads(uint8_t id) const {
     size_t n = 0;
     for (const PacketRec& p : rig.bus.packets)
-      if (p.inst == I_READ && p.id == id && p.params.size() == 4 && p.params[0] == 9 && p.params[2] == 107) ++n;
+      if (p.inst == I_READ && p.id == id && p.params.size() == 4 && p.params[0] == 9 && p.params[2] == 23) ++n;  // the first of its four blocks
     return n;
   }
 };

@@ -143,7 +143,7 @@ class Chain {
   uint16_t first_ping_step() const;
   int32_t value_for(uint8_t ch, int32_t plan_value) const;
   bool verify(uint8_t ch, int32_t check_set, const dxl::Reply& r);
-  bool verify_one(uint8_t ch, const dxl::Entry& e, int32_t want, const dxl::Reply& r);
+  bool verify_one(uint8_t ch, const dxl::Entry& e, int32_t want, const dxl::Reply& r, uint16_t first);
   bool scan_found_all() const;
   void job_finish(bool ok, uint8_t id, const char* text);
   void fill_feedback(ChainFeedback* fb);

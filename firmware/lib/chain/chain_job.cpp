@@ -222,6 +222,8 @@ bool Chain::job_step_start(uint32_t now_us) {
     sub_ = 0;
     // the settings one entry at a time, each to every actuator
     if (s.op == OP_WRITE_SETTINGS && ++item_ < kSettingCount) return true;
+    // the read-back one block at a time, each from every actuator
+    if (s.op == OP_VERIFY && ++item_ < kVerifyBlockCount) return true;
     item_ = 0;
     ++step_;
     return true;
@@ -244,7 +246,7 @@ bool Chain::job_step_start(uint32_t now_us) {
       started = master_.start_write(id, GOAL_POSITION, to_bus(ch, present_[ch]));
       break;
     case OP_VERIFY:
-      started = master_.start_read(id, kVerifyFirst, kVerifyLen);
+      started = master_.start_read(id, kVerifyBlocks[item_].first, kVerifyBlocks[item_].len);
       break;
     case OP_WRITE:
     case OP_WRITE_LENIENT:
@@ -400,30 +402,39 @@ int32_t Chain::value_for(uint8_t ch, int32_t v) const {
   }
 }
 
-// Compares a read-back block with what the plan wrote; ends the job naming
-// the first entry that differs (false) or returns true.
+// Compares read-back block item_ with what the plan wrote; ends the job
+// naming the first entry that differs (false) or returns true.
 bool Chain::verify(uint8_t ch, int32_t set, const dxl::Reply& r) {
   const Check* checks = nullptr;
   uint8_t n = 0;
   checks_of(set, &checks, &n);
   uint8_t id = cfg_.ids[ch];
-  if (r.len < kVerifyLen) {
+  const uint8_t block = item_ < kVerifyBlockCount ? item_ : 0;
+  if (r.len < kVerifyBlocks[block].len) {
     char text[64];
     TextBuf(text, sizeof text).add("ID ").add_u32(id).add(" (").add(channel_name(ch)).add("): short reply reading back its configuration");
     job_finish(false, id, text);
     return false;
   }
-  for (uint8_t k = 0; k < kSettingCount; ++k)
-    if (!verify_one(ch, *kSettings[k].entry, value_for(ch, kSettings[k].value), r)) return false;
-  for (uint8_t k = 0; k < n; ++k)
-    if (!verify_one(ch, *checks[k].entry, value_for(ch, checks[k].value), r)) return false;
+  // an entry is in one block wholly (ReadBack.EveryCheckedEntryInOneBlock): its address says which
+  const uint16_t first = kVerifyBlocks[block].first, end = first + kVerifyBlocks[block].len;
+  for (uint8_t k = 0; k < kSettingCount; ++k) {
+    const dxl::Entry& e = *kSettings[k].entry;
+    if (e.address >= first && e.address < end && !verify_one(ch, e, value_for(ch, kSettings[k].value), r, first))
+      return false;
+  }
+  for (uint8_t k = 0; k < n; ++k) {
+    const dxl::Entry& e = *checks[k].entry;
+    if (e.address >= first && e.address < end && !verify_one(ch, e, value_for(ch, checks[k].value), r, first))
+      return false;
+  }
   return true;
 }
 
 // One entry of a read-back block against what it must hold; ends the job
 // naming the actuator, the entry, its address and both values if it differs.
-bool Chain::verify_one(uint8_t ch, const dxl::Entry& e, int32_t want, const dxl::Reply& r) {
-  int32_t got = r.value_in_block(e, kVerifyFirst);
+bool Chain::verify_one(uint8_t ch, const dxl::Entry& e, int32_t want, const dxl::Reply& r, uint16_t first) {
+  int32_t got = r.value_in_block(e, first);
   if (got == want) return true;
   uint8_t id = cfg_.ids[ch];
   char text[96];

@@ -108,13 +108,36 @@ const Check kBringupChecks[] = {
 const Check kTorqueOnChecks[] = {
     {&STATUS_RETURN_LEVEL, 2}, {&BUS_WATCHDOG, 0},
 };
-// one Read per actuator covers every checked entry: Return Delay Time (9)
-// to Profile Velocity (112..115), 107 bytes
-const uint16_t kVerifyFirst = 9;
-const uint16_t kVerifyLen = 115 - 9 + 1;
-// the read-back's reply in one of the master's chunks: the whole-packet path
-// takes it (byte by byte it was 14 k cycles of the control interrupt)
-static_assert(dxl::STATUS_OVERHEAD + kVerifyLen <= DXL_RX_CHUNK, "the read-back reply must fit DXL_RX_CHUNK");
+// The read-back in four Reads per actuator, each one cycle's work: every
+// checked entry, Return Delay Time (9) to Profile Velocity (112..115), in
+// exactly one of these blocks (test ReadBack.EveryCheckedEntryInOneBlock).
+// One 107-byte Read took its reply and all 23 compares into one control
+// interrupt: 12.2 k cycles at the cost model's high bound, over the 8 400.
+struct VerifyBlock {
+  uint16_t first;
+  uint8_t len;
+};
+constexpr VerifyBlock kVerifyBlocks[] = {
+    {9, 31 - 9 + 1},     // Return Delay Time .. Temperature Limit (EEPROM)
+    {36, 63 - 36 + 1},   // PWM Limit .. Shutdown (EEPROM)
+    {64, 99 - 64 + 1},   // Torque Enable .. Bus Watchdog (RAM)
+    {100, 115 - 100 + 1} // Goal PWM .. Profile Velocity (RAM)
+};
+const uint8_t kVerifyBlockCount = sizeof kVerifyBlocks / sizeof kVerifyBlocks[0];
+// each reply in one of the master's chunks: the whole-packet path takes it
+constexpr bool blocks_fit(uint8_t i) {
+  return i >= sizeof kVerifyBlocks / sizeof kVerifyBlocks[0] ||
+         (dxl::STATUS_OVERHEAD + kVerifyBlocks[i].len <= DXL_RX_CHUNK && blocks_fit(static_cast<uint8_t>(i + 1)));
+}
+static_assert(blocks_fit(0), "every read-back reply must fit DXL_RX_CHUNK");
+
+// The block an entry is read back in (kVerifyBlockCount: none).
+inline uint8_t verify_block_of(const dxl::Entry& e) {
+  for (uint8_t b = 0; b < kVerifyBlockCount; ++b)
+    if (e.address >= kVerifyBlocks[b].first && e.address + e.size <= kVerifyBlocks[b].first + kVerifyBlocks[b].len)
+      return b;
+  return kVerifyBlockCount;
+}
 
 inline void checks_of(int32_t set, const Check** checks, uint8_t* n) {
   if (set == CHECKS_TORQUE_ON) {
