@@ -123,6 +123,7 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void run_refused(hostlink::Session& s, uint8_t mode, const char* err);
   bool torque_allows(hostlink::Session& s, uint8_t mode, const char* name);  // false: refused (replied)
   void service_run_check();
+  void service_shelf();
   void start_run(hostlink::Session& s, uint8_t mode, const char* name);
   void cmd_delete(hostlink::Session& s, const hostlink::Command& c);
   void cmd_log(hostlink::Session& s, const hostlink::Command& c);
@@ -156,6 +157,9 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   bool period_fast_;           // period_us_ was fitted to a Fast Sync Read
   Executor executor_;
   uint8_t pending_run_mode_;
+  uint16_t pending_run_tag_;   // its shelf tag
+  SegmentShelf shelf_;         // segments worked out in loop() ahead of the cycle (loop writes)
+  uint16_t shelf_tag_;         // loop side: the tag of the last run posted
   bool pending_run_;
   bool goal_written_;          // any goal since start-up (status shows none before)
   uint32_t cycles_;

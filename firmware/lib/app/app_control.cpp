@@ -77,7 +77,8 @@ void App::control_cycle() {
     if (pending_run_ && jr.kind == JOB_TORQUE_ON) {
       pending_run_ = false;
       const char* reason = "torque on failed";
-      if (jr.ok && executor_.start(run_traj_, static_cast<MotionMode>(pending_run_mode_), fb, t0, &reason)) {
+      if (jr.ok && executor_.start(run_traj_, static_cast<MotionMode>(pending_run_mode_), fb, t0, &reason,
+                                  pending_run_tag_)) {
         reason = nullptr;
       }
       if (reason) {
@@ -159,6 +160,7 @@ void App::control_request(const ControlRequest& r) {
       // when it is done.
       pending_run_ = true;
       pending_run_mode_ = r.mode;
+      pending_run_tag_ = r.tag;
       unsent_.write_goals = false;  // the job owns the bus and holds the present pose
       return;
     } else {

@@ -12,17 +12,35 @@
 
 void App::loop() {
   uint32_t now = board_.millis();
+  service_shelf();
   drain_notices();
   drain_telemetry();
   run_log_.service(APP_LOG_WRITE_BUDGET);
   watch_run_log();
   service_run_check();
+  service_shelf();  // again: the card and the link may have taken a while
   hub_.service(now);
   if (banner_due_) {
     banner_due_ = false;
     say_banner();
   }
   board_.network_service(hub_);
+}
+
+// The segments a smooth run's next samples enter, worked out here so that
+// the control interrupt only copies them (motion_shelf.h). Before the run
+// starts (torque on takes a few cycles) the first ones, from t = 0.
+void App::service_shelf() {
+  if (shelf_tag_ == 0 || !run_active_) return;
+  ShelfRequest req = executor_.shelf_request();
+  if (req.tag == 0) {
+    req.tag = shelf_tag_;
+    req.seg = TRAJ_NO_SEGMENT;
+    req.t_us = 0;
+  } else if (req.tag != shelf_tag_) {
+    return;
+  }
+  shelf_.service(run_traj_, req, period_us_.load(std::memory_order_relaxed));
 }
 
 void App::drain_notices() {

@@ -23,6 +23,7 @@ struct ControlRequest {
   uint8_t mode;    // MotionMode for REQ_RUN
   uint8_t job;     // ChainJobKind for REQ_JOB
   uint8_t id;      // job: one actuator, 0 = all
+  uint16_t tag;    // REQ_RUN: the tag loop() prepares its segments under (motion_shelf.h)
   uint32_t arg;    // job: baud
   uint32_t stops;  // App's stop count when posted: a stop that came later cancels it, an earlier one never
 };

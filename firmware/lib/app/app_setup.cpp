@@ -25,6 +25,8 @@ App::App(Board& board)
       period_us_(1000000u / PERSEUS_DEFAULT_CONTROL_HZ),
       period_fast_(false),
       pending_run_mode_(MODE_SMOOTH),
+      pending_run_tag_(0),
+      shelf_tag_(0),
       pending_run_(false),
       goal_written_(false),
       cycles_(0),
@@ -57,6 +59,7 @@ App::App(Board& board)
   memset(setup_note_, 0, sizeof setup_note_);
   settings_defaults(&settings_);
   traj_default_limits(&limits_);
+  executor_.attach_shelf(&shelf_);
 }
 
 bool App::chain_online() const { return chain_.online(); }

@@ -152,6 +152,8 @@
 //   MOTION_EVENT_QUEUE MOTION_WAYPOINTS_PER_CYCLE MOTION_APPROACH_ACCEL_CPS2 MOTION_TRACKING_LAG_CYCLES
 //   MOTION_FEEDBACK_TIMEOUT_MS MOTION_LATE_LIMIT_MS MOTION_MAX_TIMEOUT_MS
 // firmware/lib/motion/motion_health.h: MOTION_GOAL_HISTORY (cycles of goals the tracking check keeps)
+// firmware/lib/motion/motion_shelf.h: the segments loop() works out ahead of the control cycle
+//   MOTION_SHELF_SLOTS MOTION_SHELF_SAMPLES MOTION_SHELF_JITTER_US
 // firmware/lib/store/store_traj.h: the trajectory store's capacity, folder and card I/O chunks
 //   PERSEUS_STORE_MAX_TRAJ PERSEUS_STORE_MAX_BYTES STORE_TRAJ_DIR STORE_RECORD_BYTES
 //   STORE_WRITE_CHUNK STORE_READ_CHUNK

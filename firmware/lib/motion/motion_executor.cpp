@@ -160,6 +160,11 @@ Executor::Executor()
       lag_ok_(false),
       write_(false),
       cycle_no_(0),
+      shelf_(nullptr),
+      shelf_tag_(0),
+      shelf_req_tag_(0),
+      shelf_req_seg_(TRAJ_NO_SEGMENT),
+      shelf_req_t_us_(0),
       dropped_base_(0) {
   motion_default_settings(&cfg_);
   traj_cursor_reset(&cursor_);
@@ -212,7 +217,7 @@ const char* Executor::trajectory_problem(const Trajectory& t) {
 }
 
 bool Executor::start(const Trajectory& t, MotionMode m, const ChainFeedback& fb, uint32_t now_us,
-                     const char** reason) {
+                     const char** reason, uint16_t shelf_tag) {
   const char* why = 0;
   uint8_t channel = MOTION_CHANNEL_NONE;
   int32_t detail = 0;
@@ -273,6 +278,11 @@ bool Executor::start(const Trajectory& t, MotionMode m, const ChainFeedback& fb,
   summary_.approach_ms = (approach_.duration_us() + 999) / 1000;
 
   traj_cursor_reset(&cursor_);
+  // the loop works ahead from t = 0 (it may have begun already, under this tag)
+  shelf_tag_ = m == MODE_SMOOTH ? shelf_tag : 0;
+  shelf_req_seg_.store(TRAJ_NO_SEGMENT, std::memory_order_relaxed);
+  shelf_req_t_us_.store(0, std::memory_order_relaxed);
+  shelf_req_tag_.store(shelf_tag_, std::memory_order_release);
   next_wp_ = 0;
   history_.clear();
   lag_ok_ = false;
@@ -454,7 +464,14 @@ void Executor::cycle_smooth(uint32_t now_us, const ChainFeedback& fb) {
   // instead of stretching the maneuver
   uint32_t t = since(now_us, traj_start_us_);
   if (!settling_) {
-    traj_sample(*traj_, &cursor_, t, goal_);
+    if (shelf_ != nullptr && shelf_tag_ != 0) {
+      const TrajShelf view = shelf_->view(shelf_tag_);
+      traj_sample(*traj_, &cursor_, t, goal_, &view);
+      shelf_req_seg_.store(cursor_.ready ? cursor_.seg : TRAJ_NO_SEGMENT, std::memory_order_relaxed);
+      shelf_req_t_us_.store(t, std::memory_order_release);
+    } else {
+      traj_sample(*traj_, &cursor_, t, goal_);
+    }
     if (t >= planned_us_) {
       settling_ = true;
       settle_start_us_ = now_us;
@@ -576,7 +593,16 @@ void Executor::finish(uint32_t now_us, const ChainFeedback& fb) {
   set_phase(PHASE_HOLD, now_us);
 }
 
+ShelfRequest Executor::shelf_request() const {
+  ShelfRequest r;
+  r.tag = shelf_req_tag_.load(std::memory_order_acquire);
+  r.t_us = shelf_req_t_us_.load(std::memory_order_acquire);
+  r.seg = static_cast<uint16_t>(shelf_req_seg_.load(std::memory_order_relaxed));
+  return r;
+}
+
 void Executor::end_run(uint32_t now_us, uint8_t result) {
+  shelf_req_tag_.store(0, std::memory_order_release);
   summary_.result = result;
   summary_.run_ms = since(now_us, run_start_us_) / 1000;
   summary_.actual_ms = traj_started_ ? since(now_us, traj_start_us_) / 1000 : 0;

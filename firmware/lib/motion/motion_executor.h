@@ -33,6 +33,7 @@
 
 #include "motion_approach.h"
 #include "motion_health.h"
+#include "motion_shelf.h"
 #include "motion_types.h"
 #include "perseus_config.h"
 #include "spsc_queue.h"
@@ -90,7 +91,13 @@ class Executor {
   // reason if not possible. t must stay unchanged until the run has ended and
   // have passed trajectory_problem(); start() checks only its shape (bounded
   // time: it runs in the control cycle).
-  bool start(const Trajectory& t, MotionMode m, const ChainFeedback& fb, uint32_t now_us, const char** reason);
+  // shelf_tag: the tag the loop prepares t's segments under (motion_shelf.h; 0: none).
+  bool start(const Trajectory& t, MotionMode m, const ChainFeedback& fb, uint32_t now_us, const char** reason,
+             uint16_t shelf_tag = 0);
+  // The segments loop() prepares ahead (null: the cycle works each out itself).
+  void attach_shelf(const SegmentShelf* shelf) { shelf_ = shelf; }
+  // loop(): what the cycle last sampled, for the shelf (tag 0: no smooth run).
+  ShelfRequest shelf_request() const;
   // Hold where the arm is, from the next cycle on (no effect when not running).
   void stop(uint32_t now_us);
   // One control cycle: bounded time, no I/O, no allocation. sample may be 0;
@@ -165,6 +172,12 @@ class Executor {
   uint16_t goal_[PERSEUS_CHANNELS];   // goals of this cycle (or the last written)
   bool write_;                  // write goal_ this cycle
   uint32_t cycle_no_;
+
+  const SegmentShelf* shelf_;
+  uint16_t shelf_tag_;                     // this run's (0: none)
+  std::atomic<uint32_t> shelf_req_tag_;   // published for loop(): shelf_tag_ while smooth can come
+  std::atomic<uint32_t> shelf_req_seg_;
+  std::atomic<uint32_t> shelf_req_t_us_;
 
   SpscQueue<MotionEvent, MOTION_EVENT_QUEUE> events_;
   uint32_t dropped_base_;       // events_.dropped() when this run started

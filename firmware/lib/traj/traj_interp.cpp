@@ -274,12 +274,41 @@ void ahead_step(const Trajectory& t, TrajCursor* c, uint16_t nseg) {
 // Makes seg the cursor's segment: the look-ahead's work for it, finished
 // here what the last segment left undone (all of it after a jump, with
 // the tangents at seg worked out first), then taken over.
-void enter_segment(const Trajectory& t, TrajCursor* c, uint16_t seg) {
-  if (!(c->ready && c->seg + 1 == seg && c->ahead_seg == seg)) {
-    for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) c->m1[ch] = tangent_of(t, seg, ch);
-    c->ahead_seg = seg;
-    c->ahead_step = 0;
+// The shelf's copy of segment seg, if it has one under its tag.
+const TrajSegment* shelved(const TrajShelf* shelf, uint16_t seg) {
+  if (shelf == nullptr) return nullptr;
+  const uint32_t key = (shelf->tag << 16) | seg;
+  for (uint8_t i = 0; i < shelf->count; ++i)
+    if (shelf->slots[i].key.load(std::memory_order_acquire) == key) return &shelf->slots[i];
+  return nullptr;
+}
+
+// The look-ahead's results taken from a prepared segment (complete).
+void take_shelved(const TrajSegment& p, TrajCursor* c, uint16_t seg) {
+  c->ahead_seg = seg;
+  c->ahead_step = TRAJ_AHEAD_STEPS;
+  c->ahead_inv_q = p.inv_q;
+  c->ahead_inv_shift = p.inv_shift;
+  c->ahead_flat = p.flat;
+  c->ahead_float_only = p.float_only;
+  memcpy(c->ahead_m1, p.m1, sizeof c->ahead_m1);
+  memcpy(c->ahead_q, p.q, sizeof c->ahead_q);
+}
+
+void enter_segment(const Trajectory& t, TrajCursor* c, uint16_t seg, const TrajShelf* shelf) {
+  const bool ahead = c->ready && c->seg + 1 == seg && c->ahead_seg == seg;
+  if (!(ahead && c->ahead_step >= TRAJ_AHEAD_STEPS)) {
+    const TrajSegment* p = shelved(shelf, seg);
+    if (p != nullptr) {
+      take_shelved(*p, c, seg);
+      ++c->shelved;
+    } else if (!ahead) {
+      for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) c->m1[ch] = tangent_of(t, seg, ch);
+      c->ahead_seg = seg;
+      c->ahead_step = 0;
+    }
   }
+  if (c->ahead_step < TRAJ_AHEAD_STEPS) ++c->worked;
   while (c->ahead_step < TRAJ_AHEAD_STEPS) ahead_step(t, c, seg);
   c->seg = seg;
   c->t0_us = t.wp[seg].t_ms * 1000u;
@@ -312,13 +341,40 @@ void look_ahead(const Trajectory& t, TrajCursor* c) {
 }  // namespace
 
 void traj_cursor_reset(TrajCursor* c) {
+  c->shelved = 0;
+  c->worked = 0;
   c->seg = 0;
   c->ready = false;
   c->ahead_seg = 0;
   c->ahead_step = 0;
 }
 
-void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out[PERSEUS_CHANNELS]) {
+bool traj_prepare_segment(const Trajectory& t, uint16_t seg, uint32_t tag, TrajSegment* out) {
+  out->key.store(TRAJ_NO_KEY, std::memory_order_release);
+  if (t.count < 2 || t.count > PERSEUS_MAX_WAYPOINTS || seg + 1 >= t.count) return false;
+  TrajCursor c;  // the look-ahead after a jump to seg, all of it at once
+  memset(&c, 0, sizeof c);
+  for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) c.m1[ch] = tangent_of(t, seg, ch);
+  c.ahead_seg = seg;
+  while (c.ahead_step < TRAJ_AHEAD_STEPS) ahead_step(t, &c, seg);
+  out->inv_q = c.ahead_inv_q;
+  out->inv_shift = c.ahead_inv_shift;
+  out->flat = c.ahead_flat;
+  out->float_only = c.ahead_float_only;
+  memcpy(out->m1, c.ahead_m1, sizeof out->m1);
+  memcpy(out->q, c.ahead_q, sizeof out->q);
+  out->key.store((tag << 16) | seg, std::memory_order_release);
+  return true;
+}
+
+uint16_t traj_segment_at(const Trajectory& t, uint32_t t_us) {
+  if (t.count < 2 || t.count > PERSEUS_MAX_WAYPOINTS || (uint64_t)t.wp[t.count - 1].t_ms * 1000u <= t_us)
+    return TRAJ_NO_SEGMENT;
+  return find_segment(t, t_us, 0);
+}
+
+void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out[PERSEUS_CHANNELS],
+                 const TrajShelf* shelf) {
   if (t.count == 0 || t.count > PERSEUS_MAX_WAYPOINTS) return;  // nothing to follow: leave goals as they were
   const Waypoint& last = t.wp[t.count - 1];
   if (t.count == 1 || (uint64_t)last.t_ms * 1000u <= t_us) {
@@ -326,7 +382,7 @@ void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out
     return;
   }
   const bool entry = !c->ready || t_us < c->t0_us || t_us >= c->t1_us || c->seg + 1 >= t.count;
-  if (entry) enter_segment(t, c, find_segment(t, t_us, c->ready ? c->seg : 0));
+  if (entry) enter_segment(t, c, find_segment(t, t_us, c->ready ? c->seg : 0), shelf);
   const uint32_t dt = t_us - c->t0_us;  // under the segment's length
   // s in Q29, rounded to nearest: within one unit of dt 2^29 / h, and exact where that is whole
   const int32_t sq = (int32_t)(((uint64_t)dt * c->inv_q + ((uint64_t)1 << (c->inv_shift - 1))) >> c->inv_shift);

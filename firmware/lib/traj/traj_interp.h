@@ -12,6 +12,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <atomic>
 #include "traj_types.h"
 
 // Where the executor is in a trajectory, with the current segment's cubic
@@ -55,7 +56,42 @@ struct TrajCursor {
   int32_t ahead_q[PERSEUS_CHANNELS][3];       // and its fixed-point form,
   uint8_t ahead_float_only;                   // its float_only
   uint8_t ahead_flat;                         // and flat bits
+  uint32_t shelved;                           // entries that took a prepared segment (TrajShelf)
+  uint32_t worked;                            // entries that worked (some of) their segment out themselves
 };
+
+// A segment's cached cubic worked out whole outside the control cycle
+// (loop(), motion_shelf.h), which the cursor takes over when it enters that
+// segment instead of finishing the look-ahead there: a segment shorter than
+// TRAJ_AHEAD_STEPS cycles, or a jump, then costs the cycle a copy, not the
+// whole work. The same arithmetic as the look-ahead after a jump, so the
+// same goals. key: (tag << 16) | segment once complete, TRAJ_NO_KEY while
+// empty or being written (the writer clears it first and sets it last).
+const uint32_t TRAJ_NO_KEY = 0xFFFFFFFFu;
+struct TrajSegment {
+  std::atomic<uint32_t> key;
+  uint32_t inv_q;
+  uint8_t inv_shift;
+  uint8_t flat;
+  uint8_t float_only;
+  float m1[PERSEUS_CHANNELS];         // tangents at the segment's last waypoint
+  int32_t q[PERSEUS_CHANNELS][3];
+};
+// The prepared segments a sample may take, those keyed with tag only.
+struct TrajShelf {
+  const TrajSegment* slots;
+  uint8_t count;
+  uint32_t tag;                       // under 2^16
+};
+
+// Works out segment seg of t (seg + 1 < t.count) into out, keyed with tag;
+// false (out left empty) when t has no such segment.
+bool traj_prepare_segment(const Trajectory& t, uint16_t seg, uint32_t tag, TrajSegment* out);
+
+// The segment a sample at t_us falls in (what traj_sample enters there);
+// TRAJ_NO_SEGMENT at or beyond the last waypoint.
+const uint16_t TRAJ_NO_SEGMENT = 0xFFFF;
+uint16_t traj_segment_at(const Trajectory& t, uint32_t t_us);
 
 // The fixed-point scale of s on a segment h_us long: s in Q29 is
 // dt * inv_q >> shift for dt < h_us, with inv_q = floor(2^(29 + shift) / h_us)
@@ -67,8 +103,10 @@ void traj_s_scale(uint32_t h_us, uint32_t* inv_q, uint8_t* shift);
 void traj_cursor_reset(TrajCursor* c);
 
 // Goals (file counts, rounded to nearest) at t_us from the first waypoint;
-// beyond the end: the last waypoint. Bounded time per call.
-void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out[PERSEUS_CHANNELS]);
+// beyond the end: the last waypoint. Bounded time per call. shelf: segments
+// prepared outside the cycle that entering one may take (null: none).
+void traj_sample(const Trajectory& t, TrajCursor* c, uint32_t t_us, uint16_t out[PERSEUS_CHANNELS],
+                 const TrajShelf* shelf = nullptr);
 
 // Time of the last waypoint (the first is at 0), ms.
 uint32_t traj_duration_ms(const Trajectory& t);
