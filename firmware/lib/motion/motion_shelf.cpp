@@ -16,16 +16,18 @@ bool SegmentShelf::has(uint32_t key) const {
 
 uint8_t SegmentShelf::service(const Trajectory& t, const ShelfRequest& req, uint32_t period_us) {
   if (req.tag == 0 || req.tag > 0xFFFFu) return 0;
+  if (period_us == 0) return 0;
   // the segments wanted, nearest first; the one the cursor is in is taken already
-  uint32_t want[2 * MOTION_SHELF_SAMPLES];
+  uint32_t want[MOTION_SHELF_SLOTS];
   uint8_t n = 0;
   // before the first sample (seg none) the first is at t_us itself
-  const uint8_t first = req.seg == TRAJ_NO_SEGMENT ? 0 : 1;
-  for (uint8_t i = first; i < first + MOTION_SHELF_SAMPLES; ++i) {
-    const uint32_t at = req.t_us + i * period_us;
+  const uint32_t first = req.seg == TRAJ_NO_SEGMENT ? 0 : period_us;
+  for (uint32_t ahead = first; ahead <= first + MOTION_SHELF_HORIZON_US && n < MOTION_SHELF_SLOTS;
+       ahead += period_us) {
+    const uint32_t at = req.t_us + ahead;
     const uint32_t around[2] = {at > MOTION_SHELF_JITTER_US ? at - MOTION_SHELF_JITTER_US : 0,
                                 at + MOTION_SHELF_JITTER_US};
-    for (uint8_t k = 0; k < 2; ++k) {
+    for (uint8_t k = 0; k < 2 && n < MOTION_SHELF_SLOTS; ++k) {
       const uint16_t seg = traj_segment_at(t, around[k]);
       if (seg == TRAJ_NO_SEGMENT || seg == req.seg) continue;
       const uint32_t key = (req.tag << 16) | seg;

@@ -13,12 +13,15 @@
 
 #include "traj_interp.h"
 
-// Segments kept: those of the next MOTION_SHELF_SAMPLES samples, each on
-// either side of MOTION_SHELF_JITTER_US (a cycle a little early or late).
+// Segments kept: those the samples of the next MOTION_SHELF_HORIZON_US fall
+// in, each sample on either side of MOTION_SHELF_JITTER_US (a cycle a
+// little early or late), nearest first, as many as there are slots. The
+// horizon outlasts loop()'s longest call (10.7 ms measured on the virtual
+// Due during an upload), so a loop() stuck in a card write still finds the
+// segments ready.
 #define MOTION_SHELF_SLOTS 4
-#define MOTION_SHELF_SAMPLES 2
+#define MOTION_SHELF_HORIZON_US 20000
 #define MOTION_SHELF_JITTER_US 200
-static_assert(MOTION_SHELF_SLOTS >= 2 * MOTION_SHELF_SAMPLES, "a slot for every segment wanted");
 
 // What the control cycle last did, for the loop to work ahead of it.
 struct ShelfRequest {
