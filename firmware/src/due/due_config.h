@@ -22,6 +22,21 @@
 #ifndef DUE_CONSOLE_QUEUE
 #define DUE_CONSOLE_QUEUE 1024
 #endif
+// loop() takes the console's bytes, this many at a time with the control
+// interrupt held off (the two never take at once): 16 bytes, ~2 k cycles,
+// is the most a control tick is delayed by it.
+#ifndef DUE_CONSOLE_LOOP_CHUNK
+#define DUE_CONSOLE_LOOP_CHUNK 16
+#endif
+// The control interrupt takes them all only while loop() is stuck (it took
+// none since the last tick: a WiFi or card call) or falls behind (the
+// core's 128-byte ring holds DUE_CONSOLE_ISR_FILL or more: at 100 Hz a
+// period brings 115 bytes). Taking every byte in the interrupt cost ~125
+// cycles a byte at the cost model's high bound: 115 bytes of console traffic
+// a 10 ms period made a 20 k-cycle interrupt.
+#ifndef DUE_CONSOLE_ISR_FILL
+#define DUE_CONSOLE_ISR_FILL 48
+#endif
 
 // --- the servo bus on USART0 (Serial1 pins), driven through its PDC channel
 // Receive buffer: every reply of one exchange must fit between two polls

@@ -15,7 +15,8 @@ const int kPumpMax = 256;
 const uint32_t kPrintWaitMs = 40;
 }  // namespace
 
-DueConsole::DueConsole() : scan_(0), scan_ctx_(0), isr_feeds_(false), dropped_(0) {}
+DueConsole::DueConsole()
+    : scan_(0), scan_ctx_(0), isr_feeds_(false), dropped_(0), loop_takes_(0), loop_takes_seen_(0) {}
 
 void DueConsole::begin(uint32_t baud) {
   Serial.begin(baud);
@@ -28,8 +29,9 @@ void DueConsole::set_scanner(DueByteScan fn, void* ctx) {
   scan_ = fn;
 }
 
-void DueConsole::pump() {
-  for (int i = 0; i < kPumpMax; ++i) {
+int DueConsole::take(int max) {
+  int i = 0;
+  for (; i < max; ++i) {
     int c = Serial.read();
     if (c < 0) break;
     uint8_t b = static_cast<uint8_t>(c);
@@ -37,19 +39,39 @@ void DueConsole::pump() {
     if (fn) fn(b, scan_ctx_);  // stop is seen even when the queue is full
     if (!queue_.push(b)) dropped_ = dropped_ + 1;
   }
+  return i;
+}
+
+void DueConsole::pump_from_loop() {
+  loop_takes_ = loop_takes_ + 1;
+  for (int taken = 0; taken < kPumpMax;) {
+    // the queue and the UART's ring have one reader at a time: hold the control interrupt off
+    const bool hold = isr_feeds_;
+    if (hold) NVIC_DisableIRQ(TC5_IRQn);
+    int got = take(DUE_CONSOLE_LOOP_CHUNK);
+    if (hold) NVIC_EnableIRQ(TC5_IRQn);
+    taken += got;
+    if (got < DUE_CONSOLE_LOOP_CHUNK) break;
+  }
+}
+
+void DueConsole::pump_from_interrupt() {
+  const uint32_t takes = loop_takes_;
+  const bool loop_took = takes != loop_takes_seen_;
+  loop_takes_seen_ = takes;
+  // loop() is taking them and the core's ring has room for another period: leave them to it
+  if (loop_took && Serial.available() < DUE_CONSOLE_ISR_FILL) return;
+  take(kPumpMax);
 }
 
 size_t DueConsole::read(uint8_t* buf, size_t n) {
-  if (!isr_feeds_) pump();  // before the control interrupt runs, loop() feeds itself
+  pump_from_loop();
   size_t got = 0;
   while (got < n && queue_.pop(&buf[got])) ++got;
   return got;
 }
 
-bool DueConsole::has_input() const {
-  if (queue_.size() != 0) return true;
-  return !isr_feeds_ && Serial.available() > 0;
-}
+bool DueConsole::has_input() const { return queue_.size() != 0 || Serial.available() > 0; }
 
 size_t DueConsole::write(const uint8_t* buf, size_t n) {
   if (!buf || n == 0) return 0;

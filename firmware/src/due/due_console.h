@@ -1,8 +1,11 @@
 // The USB console on the Due's programming port (UART, `Serial`, through the
-// 16U2 bridge) as the link's console stream. Once the control interrupt runs
-// it is the only reader of the UART: each byte goes through the App's stop
-// scanner there (so `stop` works while loop() is stuck in a WiFi call), then
-// into a single-producer single-consumer queue that read() drains in loop().
+// 16U2 bridge) as the link's console stream. Each byte taken from the UART
+// goes through the App's stop scanner, then into a queue that read() drains
+// in loop(). loop() takes the bytes itself, with the control interrupt held
+// off meanwhile; the control interrupt takes them only while loop() is stuck
+// (a WiFi or card call), so `stop` still works then, within its own budget.
+// Context: read()/write()/pump_from_loop() loop(); pump_from_interrupt() the
+// control interrupt.
 #ifndef DUE_CONSOLE_H
 #define DUE_CONSOLE_H
 
@@ -22,11 +25,13 @@ class DueConsole : public hostlink::LinkStream {
   void begin(uint32_t baud);
   // Every byte taken from the UART is shown to fn(b, ctx) first.
   void set_scanner(DueByteScan fn, void* ctx);
-  // From now on only pump() from the control interrupt feeds the queue.
+  // The control interrupt runs from now on: loop() holds it off while it takes bytes.
   void hand_over_to_interrupt() { isr_feeds_ = true; }
-  // Move what the UART has into the queue (bounded); control interrupt only
-  // once handed over, loop() before.
-  void pump();
+  // loop(): move what the UART has into the queue (bounded).
+  void pump_from_loop();
+  // The control interrupt, after its cycle: the same, only if loop() took
+  // nothing since the last call (it is stuck in a WiFi or card call).
+  void pump_from_interrupt();
 
   size_t read(uint8_t* buf, size_t n) override;
   // What fits in the UART's transmit buffer now; never waits.
@@ -46,8 +51,11 @@ class DueConsole : public hostlink::LinkStream {
   SpscQueue<uint8_t, DUE_CONSOLE_QUEUE> queue_;
   DueByteScan scan_;
   void* scan_ctx_;
+  int take(int max);   // up to max bytes from the UART, scanned and queued; returns how many
   volatile bool isr_feeds_;
   volatile uint32_t dropped_;
+  volatile uint32_t loop_takes_;   // pump_from_loop() calls
+  uint32_t loop_takes_seen_;       // the interrupt's copy of it at its last call
 };
 
 #endif

@@ -14,11 +14,12 @@ App g_app(g_board);
 // Console bytes seen by the control interrupt: `stop` acts at once.
 void scan_console_byte(uint8_t b, void*) { g_app.scan_console_byte(b); }
 
-// The control interrupt: console bytes first (so a stop typed during this
-// period counts now), then the cycle itself.
+// The control interrupt: the cycle, then the console's bytes if loop() is
+// stuck (a stop seen there counts from the next cycle; loop() sees it at
+// once otherwise).
 void control_tick(void*) {
-  g_board.serial_console().pump();
   g_app.control_cycle();
+  g_board.serial_console().pump_from_interrupt();
 }
 
 }  // namespace
