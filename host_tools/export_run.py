@@ -13,7 +13,8 @@ the log's first sample (t = 0):
   /arm/joint_goal         foxglove.JointStates: R0 R1 R2 GRIP goals, radians
   /arm/joint_present      foxglove.JointStates: the present positions, radians
   /tf                     foxglove.FrameTransforms: base -> link1 -> link2 -> link3 ->
-                          gripper at the present positions, one message a sample
+                          gripper at the present positions (R0 R1 R2 and GRIP, the
+                          URDF's joints), one message a sample
   /arm/model              foxglove.SceneUpdate, one message at t = 0: a box for the base,
                           each link and the gripper pad, locked to its frame
   /fss/pose, /tf_fss      foxglove.PoseInFrame (world) and foxglove.FrameTransforms
@@ -332,11 +333,9 @@ def write_mcap(path, log, poses, pose_t0_ms, meta, prediction_meta, urdf_xml):
             if sent:
                 count("/arm/joint_goal")
             count("/arm/joint_present")
-            angles = [math.radians(_deg(c, row["present_" + COUNT_KEYS[c]])) for c in range(3)]
-            transforms = []
-            for k, (parent, child, xyz) in enumerate(origins):
-                q = urdf.joint_rotation(angles[k]) if k < 3 else (0.0, 0.0, 0.0, 1.0)
-                transforms.append(tf(parent, child, xyz, q, stamp))
+            angles = [math.radians(_deg(c, row["present_" + COUNT_KEYS[c]])) for c in range(4)]
+            transforms = [tf(parent, child, xyz, q, stamp)
+                          for (parent, child, xyz), q in zip(origins, urdf.frame_rotations(angles))]
             tf_ch.log(fm.FrameTransforms(transforms=transforms), log_time=ns)
             count("/tf")
         if poses:

@@ -5,6 +5,7 @@ Topics, in the well-known Foxglove schemas:
   /arm/joint_goal, /arm/joint_present   foxglove.JointStates (radians; a goal
                                         not yet sent is left out, not drawn at -pi)
   /tf                                   foxglove.FrameTransforms, base -> ... -> gripper
+                                        (the gripper frame turned by GRIP)
   /arm/model                            foxglove.SceneUpdate: the bodies, locked to their frames
   /robot_description                    JSON {"data": URDF}: the 3D panel's URDF
                                         layer loads it with source "Topic"
@@ -76,8 +77,8 @@ class ArmScene(object):
             if joints:
                 ch.log(fm.JointStates(timestamp=stamp, joints=joints), log_time=ns)
         transforms = []
-        for k, (parent, child, xyz) in enumerate(self.origins):
-            q = urdf.joint_rotation(math.radians(units.count_to_deg(k, present[k]))) if k < 3 else (0, 0, 0, 1)
+        rotations = urdf.frame_rotations([math.radians(units.count_to_deg(c, present[c])) for c in range(4)])
+        for (parent, child, xyz), q in zip(self.origins, rotations):
             transforms.append(fm.FrameTransform(
                 timestamp=stamp, parent_frame_id=parent, child_frame_id=child,
                 translation=fm.Vector3(x=xyz[0], y=xyz[1], z=xyz[2]),

@@ -131,10 +131,15 @@ def test_transforms_are_the_arm_frames_at_the_present_positions(tmp_path):
         stamp = fm.Timestamp(sec=ns // 10**9, nsec=ns % 10**9)
         tfs = []
         for k in range(4):
-            th = math.radians(units.joint_count_to_deg(r[7 + k])) if k < 3 else 0.0
+            if k < 3:
+                th = math.radians(units.joint_count_to_deg(r[7 + k]))
+                q = fm.Quaternion(x=0.0, y=0.0, z=math.sin(-th / 2), w=math.cos(-th / 2))
+            else:   # GRIP, the gripper's horn, about link3's +y
+                th = math.radians(units.gripper_count_to_deg(r[7 + k]))
+                q = fm.Quaternion(x=0.0, y=math.sin(th / 2), z=0.0, w=math.cos(th / 2))
             tfs.append(fm.FrameTransform(timestamp=stamp, parent_frame_id=chain[k], child_frame_id=chain[k + 1],
                                          translation=fm.Vector3(x=offsets[k][0], y=offsets[k][1], z=offsets[k][2]),
-                                         rotation=fm.Quaternion(x=0.0, y=0.0, z=math.sin(-th / 2), w=math.cos(-th / 2))))
+                                         rotation=q))
         assert m.data == fm.FrameTransforms(transforms=tfs).encode()
 
 

@@ -47,21 +47,27 @@ def test_live_scene_transforms_turn_about_z_by_the_joint_angles(tmp_path):
     stamp = fm.Timestamp(sec=5, nsec=0)
     want = []
     for k, (parent, child, xyz) in enumerate(scene.origins):
-        th = math.radians(units.joint_count_to_deg(present[k])) if k < 3 else 0.0
-        # a turn of the joint by th about the frames' z axis (the URDF's -z: count up is clockwise)
+        if k < 3:
+            # a turn of the joint by th about the frames' z axis (the URDF's -z: count up is clockwise)
+            th = math.radians(units.joint_count_to_deg(present[k]))
+            q = fm.Quaternion(x=0.0, y=0.0, z=math.sin(-th / 2), w=math.cos(-th / 2))
+        else:
+            # the gripper's horn (GRIP) turns the gripper frame about link3's +y
+            th = math.radians(units.gripper_count_to_deg(present[k]))
+            q = fm.Quaternion(x=0.0, y=math.sin(th / 2), z=0.0, w=math.cos(th / 2))
         want.append(fm.FrameTransform(timestamp=stamp, parent_frame_id=parent, child_frame_id=child,
-                                      translation=fm.Vector3(x=xyz[0], y=xyz[1], z=xyz[2]),
-                                      rotation=fm.Quaternion(x=0.0, y=0.0, z=math.sin(-th / 2),
-                                                             w=math.cos(-th / 2))))
+                                      translation=fm.Vector3(x=xyz[0], y=xyz[1], z=xyz[2]), rotation=q))
     assert len(want) == 4
     assert tf[0].data == fm.FrameTransforms(transforms=want).encode()
 
 
 def test_the_urdf_turns_every_arm_joint_about_the_unit_minus_z_axis():
-    # a positive joint angle turns toward +x, clockwise seen from above (perseus.urdf)
+    # a positive joint angle turns toward +x, clockwise seen from above (perseus.urdf);
+    # the gripper's horn (GRIP) turns about the last link's +y
     import xml.etree.ElementTree as ET
     from perseus import urdf
     joints = [j for j in ET.fromstring(urdf.urdf_text()).iter("joint") if j.get("type") == "revolute"]
-    assert len(joints) == 3
+    assert [j.get("name") for j in joints] == ["R0", "R1", "R2", "GRIP"]
     for j in joints:
-        assert [float(v) for v in j.find("axis").get("xyz").split()] == [0.0, 0.0, -1.0]
+        want = [0.0, 1.0, 0.0] if j.get("name") == "GRIP" else [0.0, 0.0, -1.0]
+        assert [float(v) for v in j.find("axis").get("xyz").split()] == want

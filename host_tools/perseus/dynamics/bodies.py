@@ -9,13 +9,27 @@ centre. The model is planar: only Izz is a parameter. The other two are those
 of a plate of the body's thickness with that Izz (Ixx = Iyy = Izz/2 + m t^2/12),
 which keeps the triangle inequality of inertia that MuJoCo and every URDF
 consumer check (Izz <= Ixx + Iyy) and never enters the planar dynamics.
+
+The gripper (gripper_joint) is the fourth actuator's horn: it turns 0 (open) ..
+90 deg (closed) and two bent linkages slide the two jaws along a track on the
+actuator's front face (thesis Ch. III; spec "Limits"). Its variable is that
+horn angle, the one the run logs carry (perseus.units.gripper_count_to_deg);
+the jaws' stroke per degree is not known, so the joint is the horn's, about
+the last link's own axis (+y), at the gripper tip. Its mass is in the last
+link's (Table 2, gripper included); the moving part gets only a token mass
+(GRIP_TOKEN_*), because a consumer of the URDF (MuJoCo) refuses a massless
+moving body.
 """
+import math
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
+from .. import units
 from .params import load_params
 
 PLATE_M = 0.02          # thickness of the base and links (drawn; in Ixx and Iyy)
+GRIP_TOKEN_MASS_KG = 1e-6        # the horn's moving part: its real mass is link3's
+GRIP_TOKEN_INERTIA_KGM2 = 1e-12
 
 
 @dataclass(frozen=True)
@@ -31,6 +45,18 @@ class Body:
     inertia: Tuple[float, float, float]  # Ixx, Iyy, Izz about the CoM, kg m2
     size: Tuple[float, float, float]     # drawn box (x, y, z), m
     centre: Tuple[float, float, float]   # drawn box centre in the body frame
+
+
+@dataclass(frozen=True)
+class GripperJoint:
+    """The gripper's joint: the fourth actuator's horn, between the last link and the tip."""
+    name: str                       # GRIP: the channel name of the run logs and JointStates
+    parent: str
+    child: str
+    origin: Tuple[float, float, float]   # in the parent frame, m (the gripper tip)
+    axis: Tuple[float, float, float]     # the horn's axis, along the last link
+    lower_rad: float                # open
+    upper_rad: float                # closed
 
 
 def plate_inertia(mass, izz, thickness=PLATE_M):
@@ -62,3 +88,13 @@ def tip_origin(params=None):
     p = params or load_params()
     return (0.0, p.arm.links[-1].length_m, 0.0)
 
+
+
+def gripper_joint(params=None):
+    """The gripper's joint (GRIP): the horn of actuator 4, open .. closed from params.json's
+    gripper limits (the system limits 0 .. 90 deg), at the tip of the last link."""
+    p = params or load_params()
+    g = p.gripper
+    lo, hi = sorted((g.open_deg, g.closed_deg))
+    return GripperJoint(units.CHANNELS[units.GRIPPER], "link%d" % len(p.arm.links), "gripper",
+                        tip_origin(p), (0.0, 1.0, 0.0), math.radians(lo), math.radians(hi))
