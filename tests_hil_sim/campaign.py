@@ -1313,7 +1313,7 @@ def _keep_failure(bench, keep_dir, stem, seen):
     try:
         os.makedirs(keep_dir, exist_ok=True)
         time.sleep(0.3)   # the hold and anything after it reach the record
-        from emulator.record import Record
+        from xh430emu.record import Record
         rec = bench.record()
         (Record.from_dict(rec) if isinstance(rec, dict) else rec).write_csv(os.path.join(keep_dir, stem + ".csv"))
         with open(os.path.join(keep_dir, stem + ".events.txt"), "w") as f:

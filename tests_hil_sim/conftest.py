@@ -11,7 +11,7 @@ Handle API (the same for `emulator` and `emulator_process`)
         .read(name) / [name]     register by name ('present_position') or
                                  address; signed as in the control table
         .write(name, v) / [name]=v   like a Write instruction: raises
-                                 emulator.WriteRefused (.error = status error
+                                 xh430emu.WriteRefused (.error = status error
                                  code) on access / range / limit errors;
                                  .write(name, v, force=True) skips the checks
         .table()                 {name: value} of every register
@@ -29,7 +29,7 @@ Handle API (the same for `emulator` and `emulator_process`)
                                  stays put and never reaches its goal;
                                  optional overload error after N s of stall
     chain.unblock(id)
-    chain.fault('drop:2:3')      the same faults as text (emulator/faults.py)
+    chain.fault('drop:2:3')      the same faults as text (xh430emu/faults.py)
     chain.status()               summary dict
     chain.record                 see below (for emulator_process: a snapshot
                                  fetched when the attribute is read)
@@ -39,7 +39,7 @@ Handle API (the same for `emulator` and `emulator_process`)
   In-process only: chain.clock (inject ScaledClock(rate) or ManualClock() via
   clock=...; ManualClock.advance(dt) moves actuator time), chain.wait_idle().
 
-Record (emulator/record.py)
+Record (xh430emu/record.py)
 ---------------------------
     record.instructions  [dict(t, t_wire, baud, instruction, id, ids, address,
                           length, values, heard_by, crc_ok, raw)]
@@ -62,7 +62,7 @@ Subprocess
 ----------
     chain = emulator_process(ids=..., baud=..., bus_timing=..., faults=(...),
                              record_path=None, return_delay=None, clock_rate=None)
-  runs tests_hil_sim/xh430_emulator.py with --link and --control in tmp_path
+  runs the emulator (python -m xh430emu) with --link and --control in tmp_path
   and returns a RemoteChain with the API above (chain.link, chain.proc too).
 
 SDK helper
@@ -80,10 +80,8 @@ import sys
 
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-from emulator import Chain  # noqa: E402
-from emulator.remote import RemoteChain  # noqa: E402
+from xh430emu import Chain
+from xh430emu.remote import RemoteChain
 
 # The SDK polls the port in a busy loop; a short GIL switch interval keeps the
 # emulator thread's timing close to the wire model.
@@ -107,7 +105,7 @@ def emulator():
 
 @pytest.fixture
 def emulator_process(tmp_path):
-    """Factory: run xh430_emulator.py as a subprocess; handle over its control socket."""
+    """Factory: run the emulator (python -m xh430emu) as a subprocess; handle over its control socket."""
     procs = []
 
     def start(**kw):

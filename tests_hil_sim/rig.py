@@ -10,16 +10,13 @@ import re
 import secrets
 import signal
 import subprocess
-import sys
 import threading
 import time
 
+from xh430emu.remote import RemoteChain
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, "host_tools"))
-
-from emulator.remote import RemoteChain  # noqa: E402
 
 # The gripper horn rests open: raw 1 plus the firmware's Homing Offset (1024)
 # reads as file count 1. Joints start at 0 degrees.

@@ -1,6 +1,6 @@
 """The simulated-clock rig: the real firmware (perseus-native --sim-bus) on
 a clock that only the wire model moves, against the emulator's protocol
-logic answering in simulated time (emulator/simtime.py). The rate it
+logic answering in simulated time (host_tools/xh430emu/simtime.py). The rate it
 achieves is the Due's, not the host scheduler's: a loaded host makes the
 run slower in wall time and changes nothing in simulated time.
 
@@ -35,13 +35,8 @@ import tempfile
 import threading
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, "host_tools"))
-
-import rig  # noqa: E402
-from emulator.simtime import SimChain, DEFAULT_SERVO_LATENCY_S  # noqa: E402
+import rig
+from xh430emu.simtime import SimChain, DEFAULT_SERVO_LATENCY_S
 
 FEEDBACK_FIRST = 126        # the chain's periodic block: Present Current .. Present Position
 GOAL_POSITION = 116

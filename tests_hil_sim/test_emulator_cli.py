@@ -1,21 +1,20 @@
-"""xh430_emulator.py as a subprocess: --link, SDK ping, SIGINT, record files;
+"""The emulator's command line (python -m xh430emu) as a subprocess: --link, SDK ping, SIGINT, record files;
 the control socket; bad flags."""
 
 import csv
 import os
 import signal
 import subprocess
-import sys
 
 import pytest
 from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, PacketHandler, PortHandler
 
-from emulator.control import ControlClient
-from emulator.remote import SCRIPT
+from xh430emu.control import ControlClient
+from xh430emu.remote import child_env, command
 
 
 def _start(args):
-    p = subprocess.Popen([sys.executable, SCRIPT] + args, stdout=subprocess.PIPE,
+    p = subprocess.Popen(command() + args, env=child_env(), stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, universal_newlines=True)
     line = p.stdout.readline()
     return p, line
@@ -123,7 +122,7 @@ def test_emulator_process_handle_api(emulator_process, sdk_port):
 ])
 def test_bad_flags_exit_2_with_a_clear_message(tmp_path, args, needle):
     args = [a if a != "L" else str(tmp_path / "L") for a in args]
-    p = subprocess.run([sys.executable, SCRIPT] + args, capture_output=True, text=True, timeout=10)
+    p = subprocess.run(command() + args, env=child_env(), capture_output=True, text=True, timeout=10)
     assert p.returncode == 2
     assert needle in p.stderr
     assert "Traceback" not in p.stderr

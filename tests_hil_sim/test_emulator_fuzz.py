@@ -6,7 +6,7 @@ import random
 import pytest
 import serial
 
-from emulator import protocol as pr
+from xh430emu import protocol as pr
 
 SEEDS = (1, 2, 3)
 

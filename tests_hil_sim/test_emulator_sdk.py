@@ -12,9 +12,9 @@ import serial
 from dynamixel_sdk import (COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupBulkRead,
                            GroupBulkWrite, GroupSyncRead, GroupSyncWrite)
 
-from emulator import ManualClock, WriteRefused
-from emulator import profile as pf
-from emulator import protocol as pr
+from xh430emu import ManualClock, WriteRefused
+from xh430emu import profile as pf
+from xh430emu import protocol as pr
 
 ALERT = 0x80
 ADDR = dict(model_number=0, id=7, baud=8, rdt=9, drive_mode=10, operating_mode=11,

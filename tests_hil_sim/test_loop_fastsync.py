@@ -1,7 +1,7 @@
 """Full loop: the firmware reads the chain with Fast Sync Read (0x8A) when every
 actuator's firmware has it (45 on, read at bring-up from the ping), falls back
 to Sync Read otherwise, and says which in `status`. The emulator answers the
-combined packet as the e-manual describes (emulator/fast_sync.py)."""
+combined packet as the e-manual describes (host_tools/xh430emu/fast_sync.py)."""
 
 import time
 

@@ -242,7 +242,7 @@ def test_step_push_stops_at_every_waypoint(loop_rig, push):  # noqa: F811
 def test_still_window_check_sees_a_rest():
     """The smooth test's rest criterion on a made-up record: a horn that
     stands for 150 ms while goals keep coming is caught; moving, it is not."""
-    from emulator.record import Sample
+    from xh430emu.record import Sample
 
     def horn(stand_from, stand_to):
         out, pos = [], 2048

@@ -196,7 +196,7 @@ def test_emulator_blocked_horn_draws_the_current_of_its_position_controller():
     """The blocked-joint fault: Present Current follows the position error
     through the P gain to the stall current (1.3 A at 12 V = 483 units),
     Present PWM to its limit."""
-    from emulator import actuator as ea
+    from xh430emu import actuator as ea
     a = ea.Actuator(1, 3, 0.0, lambda *args: None)
     a.pos_reset(2048.0, 0.0)
     a.set_value("torque_enable", 1, 0.0)

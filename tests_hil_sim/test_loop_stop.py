@@ -22,7 +22,7 @@ import time
 import pytest
 
 import loop_util as lu
-from emulator import profile as pf
+from xh430emu import profile as pf
 from loop_util import loop_rig  # noqa: F401  (fixture)
 
 SCHED_ALLOWANCE_S = 0.100   # the hold's cycle itself may run late on a loaded host

@@ -25,7 +25,7 @@ except due_build.SourcesMissing:
 
 from virtual_due import cortex, sdcard  # noqa: E402
 from virtual_due.machine import VirtualDue  # noqa: E402
-from emulator.simtime import SimChain  # noqa: E402
+from xh430emu.simtime import SimChain  # noqa: E402
 import rig  # noqa: E402
 
 TC5 = cortex.IRQ_BASE + 32

@@ -26,7 +26,7 @@ except due_build.SourcesMissing:
                 "no Due image for the virtual Due", allow_module_level=True)
 
 import loop_util as lu  # noqa: E402
-from emulator.simtime import SimChain  # noqa: E402
+from xh430emu.simtime import SimChain  # noqa: E402
 from perseus.link import Link  # noqa: E402
 from virtual_due import sdcard, wifi  # noqa: E402
 from virtual_due.machine import VirtualDue  # noqa: E402

@@ -1,5 +1,5 @@
-"""A simulated arm on this PC: the emulated XH430 chain (tests_hil_sim/
-xh430_emulator.py, as a subprocess on a pseudo-terminal) driven by the real
+"""A simulated arm on this PC: the emulated XH430 chain (the xh430emu package's
+command line, as a subprocess on a pseudo-terminal) driven by the real
 firmware built for Linux (build/native/perseus-native), with a card folder
 holding a configuration and the key file of its TCP link.
 
@@ -12,14 +12,14 @@ import re
 import secrets
 import signal
 import subprocess
-import sys
 import threading
 import time
+
+from xh430emu import remote as emulator
 
 from .files import write_atomic
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-EMULATOR = os.path.join(ROOT, "tests_hil_sim", "xh430_emulator.py")
 BANNER = re.compile(r"perseus-native: bus .* tcp ([0-9.]+|off):(\d+), control (\d+) us")
 # the gripper horn rests open (raw 1 + the Homing Offset 1024 reads as file count 1)
 POSITIONS = {1: 2048, 2: 2048, 3: 2048, 4: 1}
@@ -61,12 +61,13 @@ class SimArm(object):
             raise SimError("%s is not built: run `make native` (or give --build DIR)" % self.binary)
         os.makedirs(self.card, exist_ok=True)
         link = os.path.join(self.workdir, "bus")
-        cmd = [sys.executable, EMULATOR, "--link", link, "--ids", "1,2,3,4", "--baud", str(self.baud)]
+        cmd = emulator.command() + ["--link", link, "--ids", "1,2,3,4", "--baud", str(self.baud)]
         if self.record_path:
             cmd += ["--record", self.record_path]
         for i, p in sorted(POSITIONS.items()):
             cmd += ["--position", "%d:%d" % (i, p)]
-        self.emu = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.emu = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                    env=emulator.child_env())
         banner = self.emu.stdout.readline()
         if not banner.startswith("xh430-emulator: serving"):
             raise SimError("the emulator did not start: %s %s" % (banner.strip(), self.emu.stderr.read()))

@@ -61,10 +61,35 @@ def test_no_tool_patches_sys_path():
     assert not offenders, offenders
 
 
-def test_sim_does_not_import_from_the_tests():
+def test_sim_does_not_import_from_the_tests(tmp_path, monkeypatch):
+    """`perseus sim` loads no module of tests_hil_sim/ and starts the emulator from the
+    installed xh430emu package, not from a file of the tests."""
     src = open(os.path.join(ROOT, "host_tools", "sim_run.py")).read()
-    assert "tests_hil_sim" not in src.replace("tests_hil_sim/xh430", "")
-    assert "import rig" not in src
+    assert "tests_hil_sim" not in src and "import rig" not in src
+    code = ("import sys, sim_run, perseus.cli, perseus.simarm; "
+            "print('\\n'.join(m.__file__ for m in list(sys.modules.values()) if getattr(m, '__file__', None)))")
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "host_tools"))
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    tests = os.path.join(ROOT, "tests_hil_sim") + os.sep
+    assert not [f for f in p.stdout.split() if os.path.abspath(f).startswith(tests)]
+    # the command SimArm runs for the chain: the package's module, in this tree
+    from perseus import simarm
+    started = []
+
+    def popen(cmd, **kw):
+        started.append((cmd, kw.get("env") or {}))
+        raise OSError("not started (test)")
+    monkeypatch.setattr(simarm.subprocess, "Popen", popen)
+    with pytest.raises(OSError):
+        simarm.SimArm(str(tmp_path), binary=sys.executable).start()
+    (cmd, env), = started
+    assert cmd[:3] == [sys.executable, "-m", "xh430emu"] and "--link" in cmd
+    assert not [a for a in cmd if "tests_hil_sim" in a]
+    import xh430emu
+    home = os.path.dirname(os.path.dirname(os.path.abspath(xh430emu.__file__)))
+    assert home == os.path.join(ROOT, "host_tools")
+    assert env["PYTHONPATH"].split(os.pathsep)[0] == home
 
 
 def test_the_readme_quick_start_uses_perseus_commands():

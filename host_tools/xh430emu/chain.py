@@ -5,7 +5,7 @@ One thread serves the pty master. Bytes the controller writes to the slave
 are given wire times (10 bit times each at the line baud), cut into packets,
 and each instruction is processed when its last byte would have arrived;
 replies leave Return Delay Time later and are written to the pty when their
-last byte would have arrived. See conftest.py for the handle API.
+last byte would have arrived. See tests_hil_sim/conftest.py for the handle API.
 """
 
 import fcntl

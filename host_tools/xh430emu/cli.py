@@ -1,20 +1,21 @@
-#!/usr/bin/env python3
-"""Emulated ROBOTIS XH430-W210-R servo chain on a pseudo-terminal.
+"""The command line of the emulated ROBOTIS XH430-W210-R servo chain on a pseudo-terminal.
 
-    python3 tests_hil_sim/xh430_emulator.py --link PATH [--ids 1,2,3,4] [--baud 57600]
+    .venv/bin/xh430-emulator --link PATH [--ids 1,2,3,4] [--baud 57600]
         [--record FILE.csv] [--no-bus-timing] [--no-baud-check] [--fault SPEC ...]
         [--control SOCKET] [--rdt N] [--sample-rate HZ] [--clock-rate R]
         [--position ID:COUNTS ...]
+    (or python -m xh430emu ...)
 
 Opens a pty, makes PATH a symlink to its slave, prints one line
 "xh430-emulator: serving ids 1,2,3,4 on /dev/pts/N (link PATH)", serves until
 SIGINT/SIGTERM (or a "stop" on the control socket), writes the record and
-exits 0. Bad flags: a message and exit code 2.
+exits 0. Bad flags: a message and exit code 2. Runs on the developer's or the
+lab's PC (perseus sim, the full-loop tests, the bench).
 
 --record FILE.csv writes FILE.csv (time series), FILE.instructions.csv,
-FILE.replies.csv and FILE.events.csv (columns: emulator/record.py).
---fault SPEC: see emulator/faults.py (e.g. drop:2:3, hwerror:1:overload, block:3).
---control SOCKET: Unix stream socket, one request per line (emulator/control.py).
+FILE.replies.csv and FILE.events.csv (columns: xh430emu/record.py).
+--fault SPEC: see xh430emu/faults.py (e.g. drop:2:3, hwerror:1:overload, block:3).
+--control SOCKET: Unix stream socket, one request per line (xh430emu/control.py).
 """
 
 import argparse
@@ -23,12 +24,10 @@ import signal
 import sys
 import threading
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-from emulator import Chain, ChainError, ScaledClock, MonotonicClock  # noqa: E402
-from emulator import faults as fl  # noqa: E402
-from emulator.control import ControlServer  # noqa: E402
-from emulator.control_table import BAUD_CODES  # noqa: E402
+from . import Chain, ChainError, ScaledClock, MonotonicClock
+from . import faults as fl
+from .control import ControlServer
+from .control_table import BAUD_CODES
 
 
 def _ids(text):
@@ -96,7 +95,7 @@ def _positive(kind):
 
 
 def build_parser():
-    p = argparse.ArgumentParser(prog="xh430_emulator.py",
+    p = argparse.ArgumentParser(prog="xh430-emulator",
                                 description="Emulated XH430-W210-R chain on a pseudo-terminal.")
     p.add_argument("--link", required=True, help="symlink to create, pointing at the pty slave")
     p.add_argument("--ids", type=_ids, default=[1, 2, 3, 4], help="actuator ids (default 1,2,3,4)")
@@ -169,7 +168,3 @@ def main(argv=None):
     if chain.errors:
         sys.stderr.write("xh430-emulator: internal errors survived:\n%s\n" % "\n".join(chain.errors))
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,5 +1,6 @@
-"""The handle API for an emulator running as a subprocess (xh430_emulator.py
-with --control), so tests use the same calls as for the in-process Chain."""
+"""The handle API for an emulator running as a subprocess (`python -m xh430emu`
+with --control), so tests use the same calls as for the in-process Chain;
+command() and child_env() start that subprocess from this very package."""
 
 import os
 import signal
@@ -10,7 +11,22 @@ import time
 from .control import ControlClient
 from .record import Record
 
-SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "xh430_emulator.py")
+# the folder holding this package (host_tools/ of this tree)
+_HOME = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def command():
+    """argv of the emulator's command line, in this Python."""
+    return [sys.executable, "-m", __package__]
+
+
+def child_env(env=None):
+    """The environment for command(): this package's folder first on PYTHONPATH, so the
+    subprocess runs the same emulator as this process (a venv shared between checkouts
+    may point its editable install at another one)."""
+    env = dict(os.environ if env is None else env)
+    env["PYTHONPATH"] = os.pathsep.join([_HOME] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    return env
 
 
 class RemoteActuator(object):
@@ -48,7 +64,7 @@ class RemoteActuator(object):
 
 
 class RemoteChain(object):
-    """Starts xh430_emulator.py and talks to it over its control socket."""
+    """Starts the emulator's command line and talks to it over its control socket."""
 
     def __init__(self, workdir, ids=(1, 2, 3, 4), baud=57600, bus_timing=True, check_baud=True,
                  faults=(), record_path=None, return_delay=None, sample_rate=None,
@@ -56,7 +72,7 @@ class RemoteChain(object):
         self.link = os.path.join(workdir, "xh430.link")
         self.control_path = os.path.join(workdir, "xh430.ctl")
         self.record_path = record_path
-        cmd = [sys.executable, SCRIPT, "--link", self.link, "--control", self.control_path,
+        cmd = command() + ["--link", self.link, "--control", self.control_path,
                "--ids", ",".join(str(i) for i in ids), "--baud", str(baud)]
         if not bus_timing:
             cmd.append("--no-bus-timing")
@@ -73,7 +89,7 @@ class RemoteChain(object):
         if clock_rate is not None:
             cmd += ["--clock-rate", str(clock_rate)]
         cmd += list(extra_args)
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=child_env(),
                                      universal_newlines=True)
         self.banner = self.proc.stdout.readline().strip()
         if not self.banner.startswith("xh430-emulator: serving"):

@@ -138,9 +138,8 @@ def main(argv=None):
         return 2
     chain = None
     if args.chain:
-        sys.path.insert(0, os.path.join(ROOT, "tests_hil_sim"))
-        from emulator.simtime import SimChain
-        import rig
+        from xh430emu.simtime import SimChain
+        import rig  # tests_hil_sim/, on PYTHONPATH
         chain = SimChain(start_s=1.0, ids=(1, 2, 3, 4), baud=args.bus_baud, positions=rig.DEFAULT_POSITIONS)
     realtime = args.realtime or args.pty
     master = None

@@ -2,7 +2,7 @@
 // firmware runs on a clock that only the wire model moves, so the rate it
 // achieves is what the Due would achieve, whatever the host's load. The
 // servo bus is a lock-step exchange with the emulator's protocol logic
-// (tests_hil_sim/emulator/simtime.py): each transmission goes out with the
+// (host_tools/xh430emu/simtime.py): each transmission goes out with the
 // simulated time its first bit is on the line, and comes back with the
 // packets the chain puts on the wire and when; a received byte can be read
 // once the clock has passed the end of its stop bit.
@@ -105,7 +105,7 @@ class SimBus : public dxl::InPlacePort {
 
 // The lock-step link to the emulator on a socket: one text line per
 // transmission, "T <start_ns> <baud> <hex>", answered with "R <n>" and n
-// lines "P <start_ns> <baud> <hex>" (tests_hil_sim/emulator/simtime.py).
+// lines "P <start_ns> <baud> <hex>" (host_tools/xh430emu/simtime.py).
 class SimLink : public SimResponder {
  public:
   explicit SimLink(int fd) : fd_(fd), len_(0) {}
