@@ -6,6 +6,9 @@ PY     := $(VENV)/bin/python
 BUILD  := build/native
 M3     := build/m3
 ASAN   := build/asan
+# the developer tools' imports (tools/bench.py, tools/virtual_due/) beyond the installed
+# package: the rigs of tests_hil_sim/, tools/ and scripts/ (this tree's host_tools first)
+DEVPATH := PYTHONPATH=$(CURDIR)/host_tools:$(CURDIR)/tools:$(CURDIR)/tests_hil_sim:$(CURDIR)/scripts
 
 .PHONY: all deps native m3 due due-sim test test-native test-asan test-fuzz test-python check-deps sim bench bench-full mutants clean
 
@@ -41,7 +44,7 @@ due:
 # the push of `make sim` on the Due image in the virtual Due, over its WiFi, at 1 Mbps and
 # 57 600 baud (docs/virtual-due.md; exit 3 = SAM sources absent)
 due-sim: deps
-	$(PY) tools/virtual_due/due_sim.py
+	$(DEVPATH) $(PY) tools/virtual_due/due_sim.py
 
 test-native: native
 	ctest --test-dir $(BUILD) --output-on-failure -j2
@@ -81,10 +84,10 @@ CAMPAIGN ?= 20
 SOAK     ?= 0
 FUZZ     ?= 10
 bench: native
-	$(PY) tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) --fuzz-seconds $(FUZZ) $(BENCH_ARGS)
+	$(DEVPATH) $(PY) tools/bench.py --build $(BUILD) --campaign-runs $(CAMPAIGN) --soak $(SOAK) --fuzz-seconds $(FUZZ) $(BENCH_ARGS)
 
 bench-full: native
-	$(PY) tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 --fuzz-seconds 120 $(BENCH_ARGS)
+	$(DEVPATH) $(PY) tools/bench.py --build $(BUILD) --campaign-runs 200 --soak 500 --fuzz-seconds 120 $(BENCH_ARGS)
 
 # make mutants [LIB=firmware/lib/traj ...] [BASE=commit] [SEED=1] [N=150]: mutation
 # testing of firmware/lib and host_tools/perseus (scripts/mutants.py, docs/testing.md);

@@ -316,8 +316,7 @@ def main(argv=None):
     import fcntl
     lock = open(os.path.join(out, ".lock"), "w")
     fcntl.flock(lock, fcntl.LOCK_EX)
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    import fw_version  # noqa: E402 (scripts/ is not a package)
+    import fw_version  # scripts/, beside this file: on the path wherever due_build is
     fw_version.write_header(os.path.join(out, "generated/perseus_build_version.h"), fw_version.describe(ROOT))
     ninja = write_ninja(srcs, out)
     # The core and libraries warn by the thousand under -Wall -Wextra (as under PlatformIO); the

@@ -3,9 +3,9 @@
 on the emulated XH430 chain (tests_hil_sim/rig.py), judged on the firmware's
 events and on the emulator's record.
 
-    python3 tests_hil_sim/campaign.py --runs 200 --seed 1     # the campaign
-    python3 tests_hil_sim/campaign.py --soak 500              # the soak
-    python3 tests_hil_sim/campaign.py --replay 1234567 --kind drop_trip
+    .venv/bin/python tests_hil_sim/campaign.py --runs 200 --seed 1     # the campaign
+    .venv/bin/python tests_hil_sim/campaign.py --soak 500              # the soak
+    .venv/bin/python tests_hil_sim/campaign.py --replay 1234567 --kind drop_trip
 
 Campaign: every run draws its own seed from the master seed (printed on the
 run's line) and from it a fault kind and its parameters, so a run can be
@@ -50,17 +50,11 @@ import tempfile
 import time
 import zlib
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-for _p in (HERE, os.path.join(ROOT, "host_tools")):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
-
-import rig  # noqa: E402
-from perseus import check as pcheck  # noqa: E402
-from perseus import trajectory as trj  # noqa: E402
-from perseus.link import Link, LinkError, auth_response  # noqa: E402
-from loop_util import fixture_torque_lines  # noqa: E402
+import rig
+from perseus import check as pcheck
+from perseus import trajectory as trj
+from perseus.link import Link, LinkError, auth_response
+from loop_util import fixture_torque_lines
 
 # --- facts of the configuration the rig runs (perseus_config.h defaults) -------
 GOAL_POSITION = 116

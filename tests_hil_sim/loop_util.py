@@ -28,15 +28,12 @@ import time
 
 import pytest
 
+import rig
+from perseus import trajectory as trj
+from perseus.link import Link, LinkError  # noqa: F401
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-for _p in (HERE, os.path.join(ROOT, "host_tools")):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
-
-import rig  # noqa: E402
-from perseus import trajectory as trj  # noqa: E402
-from perseus.link import Link, LinkError  # noqa: E402,F401
 
 GOAL_POSITION = 116          # XH430 control table: Goal Position (4 bytes)
 TORQUE_ENABLE = 64

@@ -20,7 +20,7 @@ simulated-clock rig"):
   servo latency  the servo's own reply latency beyond RDT, per status packet
                  and per Fast Sync Read section (default 20 us; simtime.py)
 
-    python3 tests_hil_sim/simclock_rig.py [--baud 1000000] [--read fast|sync]
+    PYTHONPATH=tools .venv/bin/python tests_hil_sim/simclock_rig.py [--baud 1000000] [--read fast|sync]
         [--window 1.0] [--cycle-us 100] [--pre-us 15] [--latency-us 20] [--turnaround-ns 1000]
 
 prints the achieved exchange rate against the bus limit.

@@ -4,8 +4,8 @@ judged on every invariant of the full campaign (detection with the right ID
 and cause, safe stop, goal limits, the store and the card, liveness). The
 long campaign and the soak are for `make bench`:
 
-    python3 tests_hil_sim/campaign.py --runs 200 --seed 1
-    python3 tests_hil_sim/campaign.py --soak 500
+    .venv/bin/python tests_hil_sim/campaign.py --runs 200 --seed 1
+    .venv/bin/python tests_hil_sim/campaign.py --soak 500
 
 PERSEUS_CAMPAIGN_SEED=N picks another master seed (the seeds of the runs are
 printed, and a failing run can be replayed with campaign.py --replay SEED

@@ -11,11 +11,8 @@ import sys
 
 import pytest
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-
-import simclock_rig as sr  # noqa: E402
-from rig import default_binary  # noqa: E402
+import simclock_rig as sr
+from rig import default_binary
 
 pytestmark = pytest.mark.skipif(not os.path.exists(default_binary()), reason="perseus-native not built")
 

@@ -6,18 +6,15 @@ Skipped, in one line, where the SAM core / WiFi / SD sources are absent."""
 import os
 import re
 import secrets
-import sys
 import threading
 import time
 
 import pytest
 
+import due_build
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-sys.path.insert(0, os.path.join(ROOT, "tools"))
-sys.path.insert(0, os.path.join(ROOT, "host_tools"))
-import due_build  # noqa: E402
 
 try:
     due_build.locate()

@@ -5,15 +5,12 @@ arm-none-eabi toolchain, not the SAM core."""
 import os
 import struct
 import subprocess
-import sys
 
 import pytest
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "tools"))
+from virtual_due.machine import DueFailure, VirtualDue
 
-from virtual_due.machine import DueFailure, VirtualDue  # noqa: E402
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 MODE = 0x20070010
 

@@ -12,11 +12,10 @@ import time
 
 import pytest
 
+import due_build
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-sys.path.insert(0, os.path.join(ROOT, "tools"))
-import due_build  # noqa: E402
 
 try:
     due_build.locate()
@@ -27,6 +26,10 @@ except due_build.SourcesMissing:
 from virtual_due import sdcard  # noqa: E402
 
 PY = sys.executable
+# the tools' imports, as `make due-sim` sets them (Makefile DEVPATH)
+DEV_ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(
+    [os.path.join(ROOT, d) for d in ("host_tools", "tools", "tests_hil_sim", "scripts")] +
+    [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
 
 
 def test_the_push_maneuver_runs_on_the_due_image_over_the_console(tmp_path):
@@ -41,7 +44,8 @@ def test_the_push_maneuver_runs_on_the_due_image_over_the_console(tmp_path):
     vlog = open(str(tmp_path / "virtual_due.log"), "w+")
     vd = subprocess.Popen([PY, os.path.join(ROOT, "tools/virtual_due/run.py"), os.path.join(out, "perseus-due.elf"),
                            "--pty", "--card", card, "--new-card", str(cfg), "--chain",
-                           "--seconds", "300", "--wall", "400"], stdout=vlog, stderr=subprocess.STDOUT)
+                           "--seconds", "300", "--wall", "400"], stdout=vlog, stderr=subprocess.STDOUT,
+                          env=DEV_ENV)
     try:
         pty = None
         for _ in range(300):
@@ -92,7 +96,7 @@ def test_the_push_maneuver_runs_on_the_due_image_over_the_console(tmp_path):
 
 def test_make_due_sim_pushes_over_the_virtual_wifi_with_authentication(tmp_path):
     p = subprocess.run([PY, os.path.join(ROOT, "tools/virtual_due/due_sim.py"), "--out", str(tmp_path),
-                        "--bauds", "1000000"], capture_output=True, text=True, timeout=600)
+                        "--bauds", "1000000"], capture_output=True, text=True, timeout=600, env=DEV_ENV)
     assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-2000:]
     m = re.search(r"summary: push smooth at 1000000 baud on the Due image: .* waypoints passed (\d+)/(\d+) \(device\), "
                   r"stops between waypoints 0, .*longest control interrupt ([\d.]+) µs \([\d.]+ µs after the bring-up\), "

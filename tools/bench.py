@@ -69,9 +69,8 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, "tests_hil_sim"))
 
+# tests_hil_sim/ (the rigs) on PYTHONPATH: `make bench` sets it
 from perseus import trajectory as trj  # noqa: E402
 import sim_run  # noqa: E402  (analyse, read_record, goal_writes, crossing)
 import simclock_rig  # noqa: E402  (the simulated-clock rig: part simrate)

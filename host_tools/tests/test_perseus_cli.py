@@ -1,7 +1,8 @@
 """The one `perseus` command (issue 24 §2): every sub-command listed with a
 purpose, each --help with examples and exit codes, a typo answered with the
 nearest command, a bare command that needs arguments printing its usage; the
-console script installed; no tool patching sys.path."""
+console script installed; no tool, test or developer tool patching sys.path;
+`perseus sim` using nothing of the tests."""
 import os
 import re
 import subprocess
@@ -53,11 +54,19 @@ def test_the_console_script_is_installed():
     assert p.returncode == 0 and "get-log" in p.stdout
 
 
+# run by PlatformIO's SCons, which gives an extra script no import path of its own
+SYS_PATH_KEPT = {"scripts/pio_fw_version.py"}
+
+
 def test_no_tool_patches_sys_path():
-    tracked = subprocess.run(["git", "-C", ROOT, "ls-files", "host_tools"], capture_output=True,
-                             text=True).stdout.split()
-    offenders = [f for f in tracked if f.endswith(".py") and
-                 "sys.path" + ".insert" in open(os.path.join(ROOT, f)).read()]
+    """Neither the host tools nor the tests, the developer tools and scripts change
+    sys.path: the installed package, pytest.ini's pythonpath and the Makefile's DEVPATH do."""
+    tracked = subprocess.run(["git", "-C", ROOT, "ls-files", "host_tools", "tests_hil_sim", "tools", "scripts"],
+                             capture_output=True, text=True).stdout.split()
+    assert any(f.startswith("tests_hil_sim/") for f in tracked) and any(f.startswith("tools/") for f in tracked)
+    patch = re.compile(r"sys\.path\.(insert|append|extend)\b|sys\.path\s*(\+=|=[^=])")
+    offenders = [f for f in tracked if f.endswith(".py") and f not in SYS_PATH_KEPT and
+                 os.path.exists(os.path.join(ROOT, f)) and patch.search(open(os.path.join(ROOT, f)).read())]
     assert not offenders, offenders
 
 

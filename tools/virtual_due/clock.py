@@ -10,12 +10,10 @@ by a block hook: the virtual Due's high bound leaves their wait states out."""
 import ctypes
 import os
 import subprocess
-import sys
+
+from perseus import m3emu
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.join(ROOT, "host_tools"))
-from perseus import m3emu  # noqa: E402
 
 MCK_HZ = 84000000
 

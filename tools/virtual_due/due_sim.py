@@ -26,9 +26,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-sys.path.insert(0, os.path.join(ROOT, "host_tools"))
-import due_build  # noqa: E402
+import due_build  # noqa: E402  (scripts/, on PYTHONPATH: `make due-sim` sets it)
 
 PY = sys.executable
 

@@ -29,8 +29,7 @@ import tty
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.dirname(HERE))
-
+# tools/ on PYTHONPATH (`make due-sim` sets it)
 from virtual_due.machine import DueFailure, VirtualDue  # noqa: E402
 from virtual_due import cortex, sdcard, wifi  # noqa: E402
 
