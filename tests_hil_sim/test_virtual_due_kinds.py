@@ -2,15 +2,8 @@
 a cycle put on the bus is read from the bytes (Protocol 2.0 packets, checked here against
 packets built by the emulator's own encoder), and each entry-to-exit time is filed under what
 the cycle before sent and what it sent. Pure Python: runs everywhere."""
-import os
-import sys
-
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "tools"))
-
-from virtual_due.cycle_kinds import CycleKinds, packet_names  # noqa: E402
-from emulator import protocol  # noqa: E402
+from virtual_due.cycle_kinds import CycleKinds, packet_names
+from xh430emu import protocol
 
 
 def pkt(id_, inst, params):
