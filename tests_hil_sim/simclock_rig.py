@@ -1,6 +1,6 @@
 """The simulated-clock rig: the real firmware (perseus-native --sim-bus) on
 a clock that only the wire model moves, against the emulator's protocol
-logic answering in simulated time (emulator/simtime.py). The rate it
+logic answering in simulated time (host_tools/xh430emu/simtime.py). The rate it
 achieves is the Due's, not the host scheduler's: a loaded host makes the
 run slower in wall time and changes nothing in simulated time.
 
@@ -20,7 +20,7 @@ simulated-clock rig"):
   servo latency  the servo's own reply latency beyond RDT, per status packet
                  and per Fast Sync Read section (default 20 us; simtime.py)
 
-    python3 tests_hil_sim/simclock_rig.py [--baud 1000000] [--read fast|sync]
+    PYTHONPATH=tools .venv/bin/python tests_hil_sim/simclock_rig.py [--baud 1000000] [--read fast|sync]
         [--window 1.0] [--cycle-us 100] [--pre-us 15] [--latency-us 20] [--turnaround-ns 1000]
 
 prints the achieved exchange rate against the bus limit.
@@ -35,13 +35,8 @@ import tempfile
 import threading
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, "host_tools"))
-
-import rig  # noqa: E402
-from emulator.simtime import SimChain, DEFAULT_SERVO_LATENCY_S  # noqa: E402
+import rig
+from xh430emu.simtime import SimChain, DEFAULT_SERVO_LATENCY_S
 
 FEEDBACK_FIRST = 126        # the chain's periodic block: Present Current .. Present Position
 GOAL_POSITION = 116

@@ -6,18 +6,15 @@ Skipped, in one line, where the SAM core / WiFi / SD sources are absent."""
 import os
 import re
 import secrets
-import sys
 import threading
 import time
 
 import pytest
 
+import due_build
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-sys.path.insert(0, os.path.join(ROOT, "tools"))
-sys.path.insert(0, os.path.join(ROOT, "host_tools"))
-import due_build  # noqa: E402
 
 try:
     due_build.locate()
@@ -26,7 +23,7 @@ except due_build.SourcesMissing:
                 "no Due image for the virtual Due", allow_module_level=True)
 
 import loop_util as lu  # noqa: E402
-from emulator.simtime import SimChain  # noqa: E402
+from xh430emu.simtime import SimChain  # noqa: E402
 from perseus.link import Link  # noqa: E402
 from virtual_due import sdcard, wifi  # noqa: E402
 from virtual_due.machine import VirtualDue  # noqa: E402

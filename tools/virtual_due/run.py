@@ -29,8 +29,7 @@ import tty
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.dirname(HERE))
-
+# tools/ on PYTHONPATH (`make due-sim` sets it)
 from virtual_due.machine import DueFailure, VirtualDue  # noqa: E402
 from virtual_due import cortex, sdcard, wifi  # noqa: E402
 
@@ -138,9 +137,8 @@ def main(argv=None):
         return 2
     chain = None
     if args.chain:
-        sys.path.insert(0, os.path.join(ROOT, "tests_hil_sim"))
-        from emulator.simtime import SimChain
-        import rig
+        from xh430emu.simtime import SimChain
+        import rig  # tests_hil_sim/, on PYTHONPATH
         chain = SimChain(start_s=1.0, ids=(1, 2, 3, 4), baud=args.bus_baud, positions=rig.DEFAULT_POSITIONS)
     realtime = args.realtime or args.pty
     master = None
