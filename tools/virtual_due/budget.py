@@ -3,7 +3,8 @@ firmware accepts: scenarios run on the virtual Due (bring-up, then a smooth run 
 the console), each cycle's entry-to-exit time filed by what it put on the bus
 (cycle_kinds.py), at the cost model's high bound by default. Runs on the developer's PC.
 
-    tools/virtual_due/budget.py [ELF] [--bound high|low] [--only push,short20,...] [--json]
+    PYTHONPATH=host_tools:tools tools/virtual_due/budget.py [ELF] [--bound high|low]
+        [--only push,short20,...] [--profile] [--json]
 
 Scenarios (1 Mbps, Fast Sync Read unless said):
   push       a 2 s swing, 100 ms waypoints, control_hz 100
@@ -27,8 +28,6 @@ import zlib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, os.path.join(ROOT, "tests_hil_sim"))
 
 from perseus import trajectory as trj  # noqa: E402
 from virtual_due import sdcard  # noqa: E402
@@ -72,7 +71,7 @@ SCENARIOS = {
 
 def run_scenario(elf, name, bound="high", work=None, seconds=20.0, profile=False):
     """Runs one scenario; returns {"kinds": [(kind, n, longest, at)], "console": text, "ended": line}."""
-    from emulator.simtime import SimChain
+    from xh430emu.simtime import SimChain
     sc = SCENARIOS[name]
     work = work or tempfile.mkdtemp(prefix="vdue-budget-")
     card = os.path.join(work, "card_%s.img" % name)
