@@ -33,6 +33,8 @@ class TestStream : public hostlink::LinkStream {
   std::string output;       // everything the device wrote
   bool up = true;
   size_t write_limit = (size_t)-1;  // bytes one write accepts: a slow reader (0: it reads nothing)
+  bool holds = false;               // keeps what is not read, as TCP does (the TCP slots)
+  bool holds_unread() override { return holds; }
 
   size_t read(uint8_t* buf, size_t n) override {
     size_t left = input.size() - input_pos;
@@ -76,7 +78,10 @@ class TestBoard : public Board {
 
   TestBoard() {
     card.dirs.insert("");
-    for (uint8_t i = 0; i < LINK_MAX_TCP_SESSIONS; ++i) tcp[i].up = false;
+    for (uint8_t i = 0; i < LINK_MAX_TCP_SESSIONS; ++i) {
+      tcp[i].up = false;
+      tcp[i].holds = true;
+    }
   }
 
   dxl::Port& bus() override { return servo_bus; }

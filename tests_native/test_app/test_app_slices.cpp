@@ -4,6 +4,7 @@
 // stop, a second upload or run, delete, the uploader leaving. Also the run
 // log's account of samples held back or lost while loop() was away.
 #include <algorithm>
+#include <functional>
 #include <sstream>
 
 #include "app_auth.h"
@@ -151,6 +152,102 @@ TEST_F(SliceTest, TheUploaderLeavingMidCheckKeepsTheOldVersion) {
   std::string all = l.all();
   EXPECT_TRUE(has(all, "BIG size=" + std::to_string(big_file().size()) + " version=1")) << all;
   EXPECT_TRUE(starts(rig.put_replace("BIG", data), "ok stored BIG")) << "the next upload works";
+}
+
+// --- the check alongside the upload (issue 23 section 5)
+
+// put NAME over TCP slot 0 with its data; cycles until the data's last byte
+// was read (*taken_at) and until the reply (the return value's line).
+std::string tcp_put_timed(AppRig& rig, const std::string& name, const std::string& data, uint32_t* taken_at,
+                          uint32_t* replied_at, int feed_first = -1, std::function<void()> midway = nullptr) {
+  Reply r = rig.command_on(rig.board.tcp[0], *rig.tcp[0],
+                           "put " + name + " " + std::to_string(data.size()) + " " + hex8(ref_crc32(data)) + " replace",
+                           3000);
+  EXPECT_TRUE(starts(r.final_line, "ok ready")) << r.final_line;
+  TestStream& t = rig.board.tcp[0];
+  size_t base = t.input.size();
+  t.input += feed_first < 0 ? data : data.substr(0, static_cast<size_t>(feed_first));
+  *taken_at = 0;
+  for (int i = 0; i < 20000; ++i) {
+    rig.cycle();
+    if (feed_first >= 0 && t.input_pos == t.input.size()) {
+      if (midway) midway();
+      t.input += data.substr(static_cast<size_t>(feed_first));
+      feed_first = -1;
+    }
+    if (*taken_at == 0 && feed_first < 0 && t.input_pos == base + data.size()) *taken_at = rig.cycles;
+    const std::vector<std::string>& v = rig.tcp[0]->lines();
+    for (size_t k = rig.tcp[0]->cursor(); k < v.size(); ++k) {
+      if (starts(v[k], "ok ") || starts(v[k], "error ")) {
+        rig.tcp[0]->set_cursor(k + 1);
+        *replied_at = rig.cycles;
+        return v[k];
+      }
+    }
+  }
+  return std::string();
+}
+
+TEST_F(SliceTest, OverTcpTheLargestUploadIsCheckedAsItComesAndItsVerdictFollowsTheLastByte) {
+  boot_with_key();
+  tcp_auth(0);
+  std::string data = big_file();
+  data.replace(data.find("2148"), 4, "2149");
+  uint32_t taken = 0, replied = 0;
+  std::string end = tcp_put_timed(rig, "BIG", data, &taken, &replied);
+  EXPECT_TRUE(starts(end, "ok stored BIG")) << end;
+  EXPECT_TRUE(has(end, "version=2 waypoints=1024")) << end;
+  ASSERT_GT(taken, 0u);
+  // after the last byte: at most PERSEUS_CHECK_LAG_BYTES + a write chunk left to check
+  // (PERSEUS_CHECK_SLICE_BYTES a loop() call, 2 calls a cycle) and the CRC-only read
+  // of the card; checking all of it then would take data.size() / 40 / 2 = 312 cycles
+  const uint32_t lag_calls = (PERSEUS_CHECK_LAG_BYTES + STORE_WRITE_CHUNK) / PERSEUS_CHECK_SLICE_BYTES;
+  const uint32_t reread_calls = (uint32_t)(data.size() / STORE_REREAD_BYTES) + 1;
+  EXPECT_LE(replied - taken, (lag_calls + reread_calls + 8) / 2 + 1) << "cycles from the last byte to the verdict";
+  Reply l = rig.command("list");
+  EXPECT_TRUE(has(l.all(), "BIG size=" + std::to_string(data.size()) + " version=2")) << l.all();
+}
+
+// The console's bytes are lost when its queue is full: it is never held back.
+TEST_F(SliceTest, OverTheConsoleTheUploadIsTakenAsFastAsItComes) {
+  boot_with_key();
+  std::string data = big_file();
+  data.replace(data.find("2148"), 4, "2149");
+  Reply r = rig.command("put BIG " + std::to_string(data.size()) + " " + hex8(ref_crc32(data)) + " replace");
+  ASSERT_TRUE(starts(r.final_line, "ok ready")) << r.final_line;
+  size_t base = rig.board.console_stream.input.size();
+  rig.board.console_stream.input += data;
+  rig.run((int)(data.size() / LINK_UPLOAD_BURST / 2) + 2);
+  EXPECT_EQ(base + data.size(), rig.board.console_stream.input_pos) << "LINK_UPLOAD_BURST a service, not held back";
+  std::string end = rig.wait_reply_end(3000);
+  EXPECT_TRUE(starts(end, "ok stored BIG")) << end;
+}
+
+// A run's check takes the sink and the card's reader from the upload's check
+// mid-upload; the upload's check then starts over from its first byte, so a
+// fault before that point is still found.
+TEST_F(SliceTest, ARunMidUploadTakesTheCheckWhichThenStartsOverFromTheFirstByte) {
+  boot_with_key();
+  tcp_auth(0);
+  std::string data = big_file();
+  // waypoint 3: R1 jumps beyond +90 deg (3072)
+  size_t line = 0;
+  for (int k = 0; k < 9; ++k) line = data.find('\n', line) + 1;   // 6 header lines, waypoints 0-2
+  size_t f = data.find(' ', data.find(' ', line) + 1) + 1;       // R1's field
+  data.replace(f, 4, "3100");
+  uint32_t taken = 0, replied = 0;
+  std::string run_reply;
+  std::string end = tcp_put_timed(rig, "BIG", data, &taken, &replied, 8000, [&]() {
+    Reply run = rig.command("run WAVE");
+    run_reply = run.final_line;
+  });
+  EXPECT_TRUE(starts(run_reply, "ok run WAVE")) << run_reply;
+  EXPECT_TRUE(starts(end, "error upload: unsafe: ")) << end;
+  EXPECT_TRUE(has(end, "first: waypoint 3")) << end;  // R1 at 3100 makes segments 2-3 and 3-4 too fast
+  EXPECT_TRUE(has(end, "'BIG' unchanged")) << end;
+  ASSERT_TRUE(rig.command("stop").ok());
+  Reply l = rig.command("list");
+  EXPECT_TRUE(has(l.all(), "BIG size=" + std::to_string(big_file().size()) + " version=1")) << l.all();
 }
 
 // A run of an unknown name after an upload was called unsafe: the sink's

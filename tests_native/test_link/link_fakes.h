@@ -26,6 +26,8 @@ class FakeStream : public LinkStream {
   bool eof = false;              // the peer shut down its sending side (FIN)
   bool closed_by_device = false; // the hub called close()
   uint32_t source = 0x7F000001;  // the peer's address (127.0.0.1)
+  bool holds = false;            // keeps what is not read (TCP)
+  bool holds_unread() override { return holds; }
 
   size_t read(uint8_t* buf, size_t n) override {
     ++reads;
@@ -154,6 +156,8 @@ class FakeSink : public UploadSink {
   bool refuse_commit = false;
   int again_left = 0;                     // upload_commit says COMMIT_AGAIN this many times first
   std::string committed;                  // data of the last committed upload
+  size_t room = (size_t)-1;               // upload_room(): what the sink takes now
+  size_t upload_room() override { return room; }
 
   bool upload_begin(const char* n, uint32_t sz, uint32_t c, char* err, size_t cap) override {
     ++begins;

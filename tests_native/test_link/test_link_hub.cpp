@@ -543,6 +543,39 @@ TEST(Upload, StallAbortsWithByteCount) {
   EXPECT_EQ(r.cmd(t, "status"), "ok status");  // back to commands
 }
 
+// The check alongside the upload (issue 23 section 5) holds a TCP upload
+// back to its pace; the console, whose bytes would be lost, never.
+TEST(Upload, AStreamThatHoldsItsInputIsTakenNoFasterThanTheSinkHasRoom) {
+  Rig r;
+  FakeStream& t = r.connect(0);
+  t.holds = true;
+  r.auth(t);
+  std::string d(600, 'h');
+  ASSERT_EQ(r.cmd(t, "put held 600 " + crc_hex(d)).substr(0, 8), "ok ready");
+  t.send(d);
+  r.sink.room = 100;
+  r.service(1);
+  EXPECT_EQ(r.sink.data.size(), 100u);
+  r.sink.room = 0;  // the check is behind: held back far longer than the 5 s stall, no stall
+  r.service(8, 1000);
+  EXPECT_EQ(r.sink.data.size(), 100u);
+  EXPECT_TRUE(r.hub.uploading());
+  EXPECT_TRUE(t.take_lines().empty());
+  r.sink.room = (size_t)-1;
+  r.service(3);
+  EXPECT_EQ(r.sink.committed, d);
+  EXPECT_EQ(t.take_lines(), std::vector<std::string>{"ok stored held 600 bytes crc " + crc_hex(d) + ": 3 waypoints"});
+}
+
+TEST(Upload, TheConsoleIsNeverHeldBack) {
+  Rig r;
+  r.sink.room = 0;
+  std::string d(600, 'c');
+  r.console.send("put fast 600 " + crc_hex(d) + "\n" + d);
+  r.service(3);
+  EXPECT_EQ(r.sink.committed, d);
+}
+
 TEST(Upload, StallTimeIsConfigurable) {
   Rig r;
   r.hub.set_upload_stall_ms(250);

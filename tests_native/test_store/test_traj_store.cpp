@@ -621,3 +621,142 @@ TEST_P(StoreTest, OneReaderAtATimeAndNoDeleteOfTheFileBeingLoaded) {
   EXPECT_EQ(TrajStore::STEP_DONE, r) << err;
   EXPECT_TRUE(store.remove("PUSH", err, sizeof err)) << err;
 }
+
+// --- the check alongside the upload (issue 23 section 5)
+
+// Writes data in pieces of `piece` bytes; after each, the check takes every
+// slice it can (loop() calls upload_check_step once per call). The sink never
+// sees a byte before it is on the card.
+void write_checking(TrajStore& st, const std::string& data, size_t piece, SliceSink& s, int* slices) {
+  char e[160] = "";
+  for (size_t at = 0; at < data.size(); at += piece) {
+    size_t n = std::min(piece, data.size() - at);
+    ASSERT_TRUE(st.upload_write(reinterpret_cast<const uint8_t*>(data.data() + at), n, e, sizeof e)) << e;
+    while (st.upload_check_behind()) {
+      st.upload_check_step();
+      ++*slices;
+      ASSERT_LE(s.data.size(), at + n);
+      ASSERT_EQ(data.substr(0, s.data.size()), s.data) << "the check reads the upload's own bytes, in order";
+      ASSERT_LT(*slices, 100000);
+    }
+    EXPECT_EQ(st.upload_checked(), s.data.size());
+    EXPECT_GE(s.data.size() + STORE_WRITE_CHUNK, at + n) << "it caught up with what is on the card";
+  }
+}
+
+TEST_P(StoreTest, TheCheckAlongsideTheUploadLeavesLittleForTheCommit) {
+  std::string data = body(25003, 5);
+  char e[160] = "";
+  ASSERT_TRUE(store.upload_begin("BIG", static_cast<uint32_t>(data.size()), ref_crc32(data), e, sizeof e)) << e;
+  SliceSink s;
+  ASSERT_TRUE(store.upload_check_begin(s));
+  EXPECT_TRUE(store.upload_checking());
+  EXPECT_FALSE(store.committing());
+  EXPECT_FALSE(store.upload_check_begin(s)) << "one check at a time";
+  int slices = 0;
+  write_checking(store, data, 97, s, &slices);
+  EXPECT_LE(s.largest_feed, (size_t)PERSEUS_CHECK_SLICE_BYTES);
+  size_t before = s.data.size();
+  s.settles_left = 3;
+  int steps = 0;
+  TrajStore::Step r;
+  while ((r = store.upload_commit_step(s, err, sizeof err)) == TrajStore::STEP_MORE) {
+    ++steps;
+    ASSERT_TRUE(store.committing());
+    ASSERT_FALSE(store.exists("BIG")) << "listed before its commit record";
+  }
+  ASSERT_EQ(TrajStore::STEP_DONE, r) << err;
+  EXPECT_EQ(data, s.data);
+  EXPECT_EQ(1, s.begins) << "the commit went on with the check, not from the first byte";
+  EXPECT_EQ(1, s.finishes);
+  // after the last byte: the unflushed tail (< one write chunk), the settles, the
+  // CRC-only read of the whole file (STORE_REREAD_BYTES a step) and the first step
+  EXPECT_LT(data.size() - before, (size_t)STORE_WRITE_CHUNK);
+  int reread = (int)((data.size() + STORE_REREAD_BYTES - 1) / STORE_REREAD_BYTES);
+  EXPECT_LE(steps, (int)((data.size() - before) / PERSEUS_CHECK_SLICE_BYTES) + 2 + 3 + reread + 1);
+  EXPECT_LT(steps, (int)(data.size() / PERSEUS_CHECK_SLICE_BYTES) / 10) << "a tenth of checking it all at the end";
+  EXPECT_TRUE(store.exists("BIG"));
+  EXPECT_EQ(data, loaded(store, "BIG"));
+}
+
+TEST_P(StoreTest, TheCheckAlongsideTheUploadStillReportsARefusalAndKeepsTheOldVersion) {
+  ASSERT_TRUE(upload(store, "PUSH", body(300, 1), sink, &msg)) << msg;
+  std::string data = body(4000, 6);
+  data.replace(2500, 3, "BAD");
+  char e[160] = "";
+  ASSERT_TRUE(store.upload_begin("PUSH", static_cast<uint32_t>(data.size()), ref_crc32(data), e, sizeof e)) << e;
+  SliceSink s;
+  s.refuse_word = "BAD";
+  ASSERT_TRUE(store.upload_check_begin(s));
+  int slices = 0;
+  char w[160] = "";
+  for (size_t at = 0; at < data.size(); at += 200) {
+    size_t n = std::min<size_t>(200, data.size() - at);
+    ASSERT_TRUE(store.upload_write(reinterpret_cast<const uint8_t*>(data.data() + at), n, w, sizeof w)) << w;
+    while (store.upload_check_behind() && ++slices < 100000) store.upload_check_step();
+  }
+  EXPECT_TRUE(s.refused) << "refused while the bytes still came";
+  TrajStore::Step r;
+  while ((r = store.upload_commit_step(s, err, sizeof err)) == TrajStore::STEP_MORE) {
+  }
+  EXPECT_EQ(TrajStore::STEP_FAILED, r);
+  EXPECT_STREQ("line 3: found 'BAD' (test sink refuses it)", err);
+  EXPECT_FALSE(store.uploading());
+  StoreEntry en;
+  ASSERT_TRUE(store.find("PUSH", &en));
+  EXPECT_EQ(1u, en.seq);
+  EXPECT_EQ(body(300, 1), loaded(store, "PUSH"));
+}
+
+// A run's load takes the reader from the check; the commit starts the check over.
+TEST_P(StoreTest, ADroppedCheckStartsOverAtTheCommit) {
+  ASSERT_TRUE(upload(store, "OTHER", body(900, 2), sink, &msg)) << msg;
+  std::string data = body(3000, 7);
+  char e[160] = "";
+  ASSERT_TRUE(store.upload_begin("NEW", static_cast<uint32_t>(data.size()), ref_crc32(data), e, sizeof e)) << e;
+  SliceSink s;
+  ASSERT_TRUE(store.upload_check_begin(s));
+  int slices = 0;
+  write_checking(store, data.substr(0, 1500), 100, s, &slices);
+  ASSERT_GT(s.data.size(), 0u);
+  store.upload_check_drop();
+  EXPECT_FALSE(store.upload_checking());
+  EXPECT_FALSE(store.upload_check_behind());
+  SliceSink run;
+  ASSERT_TRUE(store.load_begin("OTHER", run, err, sizeof err)) << err;
+  EXPECT_FALSE(store.upload_check_begin(s)) << "the load holds the reader";
+  TrajStore::Step r;
+  while ((r = store.load_step(err, sizeof err)) == TrajStore::STEP_MORE) {
+  }
+  ASSERT_EQ(TrajStore::STEP_DONE, r) << err;
+  EXPECT_EQ(body(900, 2), run.data);
+  ASSERT_TRUE(store.upload_write(reinterpret_cast<const uint8_t*>(data.data() + 1500), data.size() - 1500, e, sizeof e))
+      << e;
+  while ((r = store.upload_commit_step(s, err, sizeof err)) == TrajStore::STEP_MORE) {
+  }
+  ASSERT_EQ(TrajStore::STEP_DONE, r) << err;
+  EXPECT_EQ(2, s.begins);
+  EXPECT_EQ(data, s.data) << "checked whole, from the first byte";
+}
+
+// The card changed under the check (a fault): the read-back CRC still catches it.
+TEST_P(StoreTest, TheCheckAlongsideTheUploadKeepsTheReadBackCrc) {
+  std::string data = body(2000, 8);
+  char e[160] = "";
+  ASSERT_TRUE(store.upload_begin("PUSH", static_cast<uint32_t>(data.size()), ref_crc32(data), e, sizeof e)) << e;
+  SliceSink s;
+  ASSERT_TRUE(store.upload_check_begin(s));
+  int slices = 0;
+  write_checking(store, data, 250, s, &slices);
+  // a byte the check has already read changes on the card (a later write gone astray)
+  ASSERT_GT(s.data.size(), 1000u);
+  std::string file = card->read("TRAJ/PUSH.T0");
+  file[STORE_RECORD_BYTES + 1000] ^= 0x20;
+  card->write("TRAJ/PUSH.T0", file);
+  TrajStore::Step r;
+  while ((r = store.upload_commit_step(s, err, sizeof err)) == TrajStore::STEP_MORE) {
+  }
+  EXPECT_EQ(TrajStore::STEP_FAILED, r);
+  EXPECT_NE(nullptr, strstr(err, "read-back CRC-32 mismatch")) << err;
+  EXPECT_FALSE(store.exists("PUSH"));
+}

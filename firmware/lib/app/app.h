@@ -62,9 +62,10 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   const Settings& settings() const { return settings_; }
   // For the native board's exit status and the tests.
   bool chain_online() const;
-  // loop() has a sliced check going (an upload's commit or a run's load): the
-  // native board then calls it again without waiting for the next cycle.
-  bool checking() const { return run_check_ || store_.committing(); }
+  // loop() has a sliced check going (an upload's commit, a run's load, or the
+  // check alongside an upload with bytes on the card it has not taken): the
+  // board then calls it again without waiting for the next cycle.
+  bool checking() const { return run_check_ || store_.committing() || store_.upload_check_behind(); }
 
   // The long replies, each sent through the link's paging path.
   enum ReplyKind : uint8_t { REPLY_SHOW, REPLY_LOG_FILE, REPLY_LIST, REPLY_LOGS, REPLY_STATUS };
@@ -92,6 +93,7 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   bool upload_write(const uint8_t* d, size_t n, char* err, size_t cap) override;
   Commit upload_commit(char* msg, size_t cap) override;
   void upload_abort() override;
+  size_t upload_room() override;
 
  private:
   // setup
@@ -123,6 +125,7 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void run_refused(hostlink::Session& s, uint8_t mode, const char* err);
   bool torque_allows(hostlink::Session& s, uint8_t mode, const char* name);  // false: refused (replied)
   void service_run_check();
+  void service_upload_check();
   void start_run(hostlink::Session& s, uint8_t mode, const char* name);
   void cmd_delete(hostlink::Session& s, const hostlink::Command& c);
   void cmd_log(hostlink::Session& s, const hostlink::Command& c);
@@ -190,6 +193,7 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   bool run_active_;
   uint8_t run_owner_;  // the session whose run command started the run in progress
   bool run_check_;             // a `run` is loading + checking its file in slices (reply at the end)
+  bool upload_check_room_;     // the upload's check was given run_traj_ for a legacy file
   uint8_t run_check_mode_;
   uint8_t run_check_session_;
   char run_check_name_[PERSEUS_NAME_MAX + 1];

@@ -17,6 +17,7 @@ void App::loop() {
   run_log_.service(APP_LOG_WRITE_BUDGET);
   watch_run_log();
   service_run_check();
+  service_upload_check();
   hub_.service(now);
   if (banner_due_) {
     banner_due_ = false;

@@ -33,6 +33,9 @@ void App::cmd_run(Session& s, const Command& c) {
   }
   char err[160];
   uint8_t mode = c.mode == hostlink::RunMode::STEP ? MODE_STEP : MODE_SMOOTH;
+  // the check alongside an upload gives the sink and the reader up; it starts
+  // over from the card once the run's check is done
+  store_.upload_check_drop();
   traj_sink_.setup(&run_traj_, &limits_, settings_.legacy_interval_ms, mode == MODE_SMOOTH);
   if (!store_.load_begin(c.name, traj_sink_, err, sizeof err)) {
     if (!store_.exists(c.name)) {

@@ -39,6 +39,7 @@ App::App(Board& board)
       run_active_(false),
       run_owner_(LinkHub::NO_SESSION),
       run_check_(false),
+      upload_check_room_(false),
       run_check_mode_(MODE_SMOOTH),
       run_check_session_(LinkHub::NO_SESSION),
       run_log_number_(0),

@@ -51,7 +51,33 @@ bool App::upload_may_store(const char* name, uint32_t size, uint32_t crc, bool r
 
 bool App::upload_begin(const char* name, uint32_t size, uint32_t crc, char* err, size_t cap) {
   copy_name(upload_name_, sizeof upload_name_, name);
-  return store_.upload_begin(name, size, crc, err, cap);
+  if (!store_.upload_begin(name, size, crc, err, cap)) return false;
+  service_upload_check();
+  return true;
+}
+
+// The check alongside the upload (issue 23 section 5): the bytes on the card
+// go through the sink while the rest arrive, so what is left after the last
+// byte is a few slices. It waits while a run's check holds the sink.
+void App::service_upload_check() {
+  if (!store_.uploading() || store_.committing()) return;
+  if (!store_.upload_checking()) {
+    if (run_check_ || store_.loading()) return;
+    // Streamed: no second Trajectory. A legacy file needs one to be
+    // rearranged in: the run buffer, while no run holds it.
+    upload_check_room_ = !run_active_;
+    traj_sink_.setup_stream(upload_check_room_ ? &run_traj_ : nullptr, &limits_, settings_.legacy_interval_ms);
+    if (!store_.upload_check_begin(traj_sink_)) return;
+  }
+  store_.upload_check_step();
+}
+
+// From a connection that keeps what is not read (TCP), the upload comes no
+// faster than its check: at most PERSEUS_CHECK_LAG_BYTES ahead of it.
+size_t App::upload_room() {
+  if (!store_.upload_checking()) return static_cast<size_t>(-1);
+  uint32_t lag = store_.upload_received() - store_.upload_checked();
+  return lag >= PERSEUS_CHECK_LAG_BYTES ? 0 : PERSEUS_CHECK_LAG_BYTES - lag;
 }
 
 bool App::upload_write(const uint8_t* d, size_t n, char* err, size_t cap) {
@@ -62,9 +88,16 @@ hostlink::UploadSink::Commit App::upload_commit(char* msg, size_t cap) {
   if (!store_.committing()) {
     // The sink and the card's reader may be a run's for a few more slices.
     if (run_check_) return COMMIT_AGAIN;
-    // Streamed: no second Trajectory. A legacy file needs one to be
-    // rearranged in: the run buffer, while no run holds it.
-    traj_sink_.setup_stream(run_active_ ? nullptr : &run_traj_, &limits_, settings_.legacy_interval_ms);
+    // A legacy file the check met while a run held the run buffer: it has
+    // the room now, so the check starts over with it.
+    if (store_.upload_checking() && !upload_check_room_ && !run_active_ && traj_sink_.legacy())
+      store_.upload_check_drop();
+    if (!store_.upload_checking()) {
+      // Streamed: no second Trajectory. A legacy file needs one to be
+      // rearranged in: the run buffer, while no run holds it.
+      upload_check_room_ = !run_active_;
+      traj_sink_.setup_stream(upload_check_room_ ? &run_traj_ : nullptr, &limits_, settings_.legacy_interval_ms);
+    }
   }
   char note[160];
   note[0] = '\0';

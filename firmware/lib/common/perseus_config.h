@@ -72,6 +72,12 @@
 // as it is parsed; a data line is at least 10 bytes ("0 1 1 1 1\n"), so
 // 40 bytes hold at most 4 waypoints: the same bound as above.
 #define PERSEUS_CHECK_SLICE_BYTES 40
+// An upload is checked as it arrives, from what is already on the card: over
+// TCP it is taken at most this far ahead of its check, so after its last
+// byte the check has at most this much left (~0.1 s of M3 time for the
+// densest 1024-waypoint file, issue 23 section 5). The console is never
+// held back (its bytes would be lost): there the check may lag further.
+#define PERSEUS_CHECK_LAG_BYTES 1024
 
 // --- RAM the run log and the live stream use (static: the Due has 96 KB and
 // the budget is 48 KB, scripts/m3_image.sh)
@@ -154,7 +160,7 @@
 // firmware/lib/motion/motion_health.h: MOTION_GOAL_HISTORY (cycles of goals the tracking check keeps)
 // firmware/lib/store/store_traj.h: the trajectory store's capacity, folder and card I/O chunks
 //   PERSEUS_STORE_MAX_TRAJ PERSEUS_STORE_MAX_BYTES STORE_TRAJ_DIR STORE_RECORD_BYTES
-//   STORE_WRITE_CHUNK STORE_READ_CHUNK
+//   STORE_WRITE_CHUNK STORE_READ_CHUNK STORE_REREAD_BYTES
 // firmware/lib/store/store_log.h: the run logs kept, their folder, names and flushing
 //   PERSEUS_LOG_MAX_KEEP STORE_LOG_DIR STORE_LOG_NAME_MAX STORE_LOG_MAX_NUMBER STORE_LOG_FLUSH_MIN
 //   STORE_LOG_LINE_MAX

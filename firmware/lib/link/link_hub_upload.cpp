@@ -55,6 +55,15 @@ void LinkHub::cmd_put(Session& s, const Command& c) {
 void LinkHub::upload_step(Session& s) {
   size_t budget = LINK_UPLOAD_BURST;
   bool got = false;
+  if (s.stream_->holds_unread()) {
+    size_t room = sink_.upload_room();
+    if (room < budget) budget = room;
+    if (budget == 0) {
+      upload_last_byte_ms_ = now_;  // held back by the check, not stalled by the sender
+      s.reply_progress_ms_ = now_;
+      s.heard_ms_ = now_;
+    }
+  }
   while (budget > 0 && upload_received_ < upload_size_) {
     if (s.in_pos_ == s.in_len_) {
       // Never read past the upload: what follows it is the next command.

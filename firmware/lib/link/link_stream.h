@@ -20,6 +20,11 @@ class LinkStream {
   // side, as `nc -N` does, or closed): the hub answers what it sent, writes
   // the reply out, then closes. Cheap to call; never blocks.
   virtual bool input_ended() { return false; }
+  // True when bytes not read yet wait at the peer's side without loss (TCP's
+  // flow control): the hub may then take an upload no faster than the
+  // store's check keeps up with it. The console's bytes are dropped when
+  // its queue is full, so it says false and is read as fast as it comes.
+  virtual bool holds_unread() { return false; }
   // The hub is done with this connection (quiet too long, the stop gate has
   // answered, the peer half-closed): close it. Afterwards connected() is false
   // and the slot may take the next peer. The console never gets this.

@@ -36,6 +36,11 @@ class UploadSink {
   virtual Commit upload_commit(char* msg, size_t cap) = 0;
   // Throw the partial upload away; the previous file stays.
   virtual void upload_abort() = 0;
+  // How many more bytes the sink takes now from a stream that holds what is
+  // not read (LinkStream::holds_unread): the check alongside the upload
+  // keeps its lag bounded this way. 0 holds the upload back for now; that
+  // is no stall of the sender's.
+  virtual size_t upload_room() { return static_cast<size_t>(-1); }
 
  protected:
   ~UploadSink() {}

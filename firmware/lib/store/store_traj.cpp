@@ -49,7 +49,8 @@ static bool parse_slot_name(const char* file, char upper[PERSEUS_NAME_MAX + 1], 
 
 TrajStore::TrajStore()
     : fs_(0), ready_(false), count_(0), recovered_(0), unlisted_(0), up_active_(false), up_seq_(0),
-      up_size_(0), up_crc_(0), up_running_(0), up_received_(0), up_flushed_(0), up_buffered_(0) {
+      up_size_(0), up_crc_(0), up_running_(0), up_received_(0), up_flushed_(0), up_buffered_(0), up_committing_(false),
+      up_reread_(false), up_rereading_(false) {
   up_name_[0] = '\0';
   up_path_[0] = '\0';
   up_old_path_[0] = '\0';
@@ -228,7 +229,8 @@ bool TrajStore::exists(const char* name) const {
 }
 
 // Opens a slot's content for reading in slices: STREAM_MORE, or why not.
-int TrajStore::read_begin(const char* path, uint32_t offset, uint32_t size, uint32_t crc, ContentSink* sink) {
+int TrajStore::read_begin(const char* path, uint32_t offset, uint32_t size, uint32_t crc, ContentSink* sink,
+                          bool whole) {
   rd_.active = false;
   rd_.pos = 0;
   rd_.running = 0;
@@ -239,25 +241,36 @@ int TrajStore::read_begin(const char* path, uint32_t offset, uint32_t size, uint
   rd_.size = size;
   rd_.crc = crc;
   memcpy(rd_.path, path, sizeof rd_.path);
-  int h = fs_->open_read(path);
-  if (h < 0) return STREAM_OPEN;
-  int32_t sz = fs_->size(h);
-  fs_->close(h);
-  if (sz < 0 || static_cast<uint32_t>(sz) < offset + size) {
-    rd_.pos = sz < 0 || static_cast<uint32_t>(sz) < offset ? 0 : static_cast<uint32_t>(sz) - offset;
-    return STREAM_SIZE;
+  if (whole) {
+    int r = read_size_check();
+    if (r != STREAM_MORE) return r;
   }
   if (sink) sink->begin();
   rd_.active = true;
   return STREAM_MORE;
 }
 
+// The file holds the whole content (STREAM_MORE), or why not.
+int TrajStore::read_size_check() {
+  int h = fs_->open_read(rd_.path);
+  if (h < 0) return STREAM_OPEN;
+  int32_t sz = fs_->size(h);
+  fs_->close(h);
+  if (sz < 0 || static_cast<uint32_t>(sz) < rd_.offset + rd_.size) {
+    rd_.pos = sz < 0 || static_cast<uint32_t>(sz) < rd_.offset ? 0 : static_cast<uint32_t>(sz) - rd_.offset;
+    return STREAM_SIZE;
+  }
+  return STREAM_MORE;
+}
+
 // One slice: a card read when the buffer is used up, then at most
 // PERSEUS_CHECK_SLICE_BYTES to the sink; once all is read and the CRC
 // checks, one settle() of the sink per call. No file stays open between calls.
+// An upload's read-back reads no further than the bytes already on the card.
 int TrajStore::read_step() {
-  if (rd_.buf_pos == rd_.buf_len && rd_.pos < rd_.size) {
-    uint32_t want = rd_.size - rd_.pos;
+  uint32_t readable = rd_.load || up_flushed_ > rd_.size ? rd_.size : up_flushed_;
+  if (rd_.buf_pos == rd_.buf_len && rd_.pos < readable) {
+    uint32_t want = readable - rd_.pos;
     if (want > sizeof(rd_buf_)) want = sizeof(rd_buf_);
     int h = fs_->open_read(rd_.path);
     if (h < 0) return STREAM_OPEN;
@@ -282,6 +295,32 @@ int TrajStore::read_step() {
   if (!rd_.sink_ok) return STREAM_SINK;
   if (rd_.sink && !rd_.sink->settle()) return STREAM_MORE;
   return STREAM_OK;
+}
+
+// The commit's second read of an upload checked alongside it: the CRC only,
+// up to STORE_REREAD_BYTES a call, one open.
+int TrajStore::reread_step() {
+  int h = fs_->open_read(rd_.path);
+  if (h < 0) return STREAM_OPEN;
+  bool ok = fs_->seek(h, rd_.offset + rd_.pos);
+  uint32_t budget = STORE_REREAD_BYTES;
+  while (ok && budget > 0 && rd_.pos < rd_.size) {
+    uint32_t want = rd_.size - rd_.pos;
+    if (want > sizeof(rd_buf_)) want = sizeof(rd_buf_);
+    if (want > budget) want = budget;
+    int32_t got = fs_->read(h, rd_buf_, want);
+    if (got <= 0) {
+      ok = false;
+      break;
+    }
+    rd_.running = crypto::crc32_update(rd_.running, rd_buf_, static_cast<size_t>(got));
+    rd_.pos += static_cast<uint32_t>(got);
+    budget -= static_cast<uint32_t>(got);
+  }
+  fs_->close(h);
+  if (!ok) return STREAM_READ;
+  if (rd_.pos < rd_.size) return STREAM_MORE;
+  return rd_.running == rd_.crc ? STREAM_OK : STREAM_CRC;
 }
 
 bool TrajStore::load(const char* name, ContentSink& sink, char* err, size_t cap) {
@@ -431,6 +470,8 @@ bool TrajStore::upload_begin(const char* name, uint32_t size, uint32_t crc32, ch
   up_received_ = 0;
   up_flushed_ = 0;
   up_buffered_ = 0;
+  up_committing_ = false;
+  up_reread_ = up_rereading_ = false;
   up_active_ = true;
   return true;
 }
@@ -494,6 +535,36 @@ bool TrajStore::upload_write(const uint8_t* data, size_t len, char* err, size_t 
   return true;
 }
 
+bool TrajStore::upload_check_begin(ContentSink& sink) {
+  if (!up_active_ || up_committing_ || rd_.active) return false;
+  int r = read_begin(up_path_, STORE_RECORD_BYTES, up_size_, up_crc_, &sink, false);
+  memcpy(rd_.name, up_name_, sizeof rd_.name);
+  rd_.load = false;
+  up_reread_ = true;  // it reads bytes before the last write: the commit reads them all once more
+  return r == STREAM_MORE;
+}
+
+void TrajStore::upload_check_step() {
+  if (!upload_checking() || up_committing_ || !upload_check_behind()) return;
+  int r = read_step();
+  // A card fault ends the check early: the commit starts it over from the
+  // first byte and reports what the card does then.
+  if (r != STREAM_MORE) rd_.active = false;
+}
+
+void TrajStore::upload_check_drop() {
+  if (upload_checking()) rd_.active = false;
+}
+
+uint32_t TrajStore::upload_checked() const {
+  if (!upload_checking()) return 0;
+  return rd_.pos - (rd_.buf_len - rd_.buf_pos);
+}
+
+bool TrajStore::upload_check_behind() const {
+  return upload_checking() && (rd_.buf_pos < rd_.buf_len || rd_.pos < up_flushed_);
+}
+
 bool TrajStore::upload_commit(ContentSink& sink, char* msg, size_t cap) {
   Step r;
   while ((r = upload_commit_step(sink, msg, cap)) == STEP_MORE) {
@@ -506,11 +577,20 @@ TrajStore::Step TrajStore::upload_commit_step(ContentSink& sink, char* msg, size
     TextBuf(msg, cap).add("no upload in progress");
     return STEP_FAILED;
   }
-  if (rd_.active && !rd_.load) {
-    int r = read_step();
-    return r == STREAM_MORE ? STEP_MORE : commit_end(r, sink, msg, cap);
+  if (up_committing_ && upload_checking()) {
+    int r = up_rereading_ ? reread_step() : read_step();
+    if (r == STREAM_MORE) return STEP_MORE;
+    if (r == STREAM_OK && up_reread_ && !up_rereading_) {
+      // Checked as it came, each piece read right after its write: the CRC
+      // of the whole file as the card holds it now, after the last write.
+      up_rereading_ = true;
+      rd_.pos = 0;
+      rd_.running = 0;
+      return STEP_MORE;
+    }
+    return commit_end(r, sink, msg, cap);
   }
-  if (rd_.active) return STEP_MORE;  // a load holds the reader: its end comes within a few calls
+  if (rd_.load && rd_.active) return STEP_MORE;  // a load holds the reader: its end comes within a few calls
   if (up_received_ != up_size_) {
     TextBuf(msg, cap).add("size mismatch: got ").add_u32(up_received_).add(" of ").add_u32(up_size_).add(" bytes");
     fail_upload(msg, cap);
@@ -525,10 +605,20 @@ TrajStore::Step TrajStore::upload_commit_step(ContentSink& sink, char* msg, size
     fail_upload(msg, cap);
     return STEP_FAILED;
   }
+  up_committing_ = true;
+  up_rereading_ = false;
   // Verify: what the card holds, not what we sent, is what gets committed.
-  int r = read_begin(up_path_, STORE_RECORD_BYTES, up_size_, up_crc_, &sink);
-  memcpy(rd_.name, up_name_, sizeof rd_.name);
-  rd_.load = false;
+  // The check alongside the upload goes on where it is (the same sink), now
+  // that the file is whole; without one it starts here.
+  int r;
+  if (upload_checking()) {
+    r = read_size_check();
+  } else {
+    r = read_begin(up_path_, STORE_RECORD_BYTES, up_size_, up_crc_, &sink);
+    memcpy(rd_.name, up_name_, sizeof rd_.name);
+    rd_.load = false;
+    up_reread_ = false;  // all of it read after the last write
+  }
   return r == STREAM_MORE ? STEP_MORE : commit_end(r, sink, msg, cap);
 }
 
@@ -602,6 +692,7 @@ TrajStore::Step TrajStore::commit_end(int r, ContentSink& sink, char* msg, size_
   f.offset = STORE_RECORD_BYTES;
   index_put(up_name_, static_cast<uint8_t>(up_path_[strlen(up_path_) - 1] - '0'), f);
   up_active_ = false;
+  up_committing_ = false;
   TextBuf(msg, cap).add("stored ").add(up_name_).add(": ").add_u32(up_size_).add(" bytes, CRC-32 0x").add_hex32(up_crc_)
       .add(", version ").add_u32(up_seq_);
   return STEP_DONE;
@@ -611,6 +702,7 @@ void TrajStore::upload_abort() {
   if (!up_active_) return;
   if (rd_.active && !rd_.load) rd_.active = false;
   up_active_ = false;
+  up_committing_ = false;
   up_buffered_ = 0;
   // Best effort: a slot left behind has no commit record, is never listed,
   // and begin() removes it.

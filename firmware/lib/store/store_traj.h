@@ -13,6 +13,10 @@
 // first, then the content, reads it back from the card to check the CRC and
 // to stream it through the caller's ContentSink (validation), and only then
 // appends the commit record (the commit point), then removes the old slot.
+// The read-back through the sink may run alongside the upload, a sector
+// behind its writes (upload_check_begin); the commit then reads the whole
+// file once more for its CRC, so the card's bytes after the last write are
+// what gets committed either way.
 // Upload bytes can never commit a slot: they fill at most the declared
 // length after the header, so the file is never long enough to end in a
 // commit record until the store writes one, whatever the bytes hold. A reset
@@ -45,6 +49,7 @@
 #define STORE_RECORD_BYTES 20             // header and commit record
 #define STORE_WRITE_CHUNK 512              // one SD sector per card write
 #define STORE_READ_CHUNK 256
+#define STORE_REREAD_BYTES 2048           // per call of the commit's CRC-only read (4 sectors)
 
 // One stored trajectory as the listing shows it.
 struct StoreEntry {
@@ -131,8 +136,28 @@ class TrajStore {
   // waits while a load holds the reader). A reset before the commit record
   // leaves the old version; upload_abort() drops it at any step.
   Step upload_commit_step(ContentSink& sink, char* msg, size_t cap);
-  // The upload's read-back check is under way.
-  bool committing() const { return rd_.active && !rd_.load; }
+  // All bytes are in and upload_commit_step() is under way.
+  bool committing() const { return up_active_ && up_committing_; }
+
+  // The check alongside the upload (issue 23 section 5): the bytes already on
+  // the card are read back through sink while the rest still arrive, in the
+  // slices of load_step(), so that what is left after the last byte is the
+  // last few slices. upload_check_begin: after upload_begin, when the reader
+  // is free (false if it is not, or there is no upload); upload_check_step,
+  // once per loop(): a slice when the check is behind the card, nothing when
+  // it has caught up. upload_commit_step() takes the check over where it is
+  // (and starts it from the first byte when there was none).
+  bool upload_check_begin(ContentSink& sink);
+  void upload_check_step();
+  // Gives the reader up (a run's load wants it): the check starts over at
+  // the commit, or at the next upload_check_begin.
+  void upload_check_drop();
+  // The upload's read-back check holds the reader.
+  bool upload_checking() const { return rd_.active && !rd_.load; }
+  // Upload bytes the check has taken (fed to the sink or, after a refusal, read).
+  uint32_t upload_checked() const;
+  // The check has bytes on the card it has not taken: a slice is waiting.
+  bool upload_check_behind() const;
   // Drops the upload in progress (if any) and its partial slot.
   void upload_abort();
   // An upload is in progress.
@@ -180,7 +205,12 @@ class TrajStore {
     bool sink_ok;
     ContentSink* sink;
   };
-  int read_begin(const char* path, uint32_t offset, uint32_t size, uint32_t crc, ContentSink* sink);
+  // whole: the file must already hold all of size (a load, or the read-back
+  // at the commit); otherwise it may still grow (the check alongside the upload).
+  int read_begin(const char* path, uint32_t offset, uint32_t size, uint32_t crc, ContentSink* sink,
+                 bool whole = true);
+  int read_size_check();
+  int reread_step();
   int read_step();
   Step load_end(int r, char* err, size_t cap);
   Step commit_end(int r, ContentSink& sink, char* msg, size_t cap);
@@ -205,6 +235,9 @@ class TrajStore {
   uint32_t up_received_;
   uint32_t up_flushed_;    // bytes on the card
   uint16_t up_buffered_;
+  bool up_committing_;     // upload_commit_step() has begun
+  bool up_reread_;         // the check read bytes before the last write (alongside the upload)
+  bool up_rereading_;      // the commit's CRC-only read of the whole file
   uint8_t up_buf_[STORE_WRITE_CHUNK];
   Reader rd_;
   uint8_t rd_buf_[STORE_READ_CHUNK];

@@ -32,6 +32,8 @@ class DueTcpSlot : public hostlink::LinkStream {
   // The hub is done: the next poll frees the shield's socket.
   void close() override { open_ = false; }
   uint32_t peer() override { return peer_; }
+  // The shield and the peer's TCP keep what is not read yet.
+  bool holds_unread() override { return true; }
 
   // Board side.
   void attach(uint8_t sock, uint32_t peer);

@@ -53,6 +53,8 @@ class NativeTcpClient : public hostlink::LinkStream {
   bool input_ended() override;
   void close() override { release(); }
   uint32_t peer() override { return peer_; }
+  // The kernel and the peer's TCP keep what is not read yet.
+  bool holds_unread() override { return true; }
   int fd() const { return fd_; }
   // The descriptor to poll for input, -1 when there is none to wait for (a
   // peer that half-closed stays readable at end of file: polling it would spin).
