@@ -35,7 +35,10 @@ class WifiShield(object):
         self.tcp_port = tcp_port
         self.clock = clock or (lambda: 0)   # the virtual Due's clock (cycles), for the figures below
         self.last_rx_at = None       # when the firmware took the last byte the peer had sent
-        self.replies = []            # (clock, first bytes) of every SEND_DATA
+        self.taken = 0               # bytes the firmware took from its TCP peers
+        self.watch = None            # a count of taken bytes to time (say, an upload's last byte) ...
+        self.watch_at = None         # ... and when the firmware took it (clock)
+        self.replies = []            # (clock, first 256 bytes, last_rx_at) of the last 64 SEND_DATA
         self.bridge_port = None
         self.joined = False
         self.ssid = b""
@@ -182,6 +185,9 @@ class WifiShield(object):
                 b = self.rx[0]
                 if not peek:
                     del self.rx[0]
+                    self.taken += 1
+                    if self.taken == self.watch:
+                        self.watch_at = self.clock()
                     if not self.rx:
                         self.last_rx_at = self.clock()
                 self._reply(cmd, [bytes([b])])
@@ -189,7 +195,7 @@ class WifiShield(object):
                 self._reply(cmd, [b"\x00"])
         elif cmd == SEND_DATA:
             data = p[1] if len(p) > 1 else b""
-            self.replies = (self.replies + [(self.clock(), bytes(data[:64]), self.last_rx_at)])[-64:]
+            self.replies = (self.replies + [(self.clock(), bytes(data[:256]), self.last_rx_at)])[-64:]
             ok = self._send(data)
             self._reply(cmd, [b"\x01" if ok else b"\x00"])
         elif cmd == DATA_SENT:
