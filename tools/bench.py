@@ -28,6 +28,9 @@ references are independent of the firmware under test:
           worst control cycle in M3 cycles, longest loop() call with the
           largest upload, stacks
   m3      flash and RAM of the Cortex-M3 image (scripts/m3_image.sh)
+  vdueupload  the Due image in the virtual Due: the 1 024-waypoint upload over the
+          virtual WiFi, simulated time from its last byte to the verdict against
+          0.5 s (tools/virtual_due/upload_check.py; skipped without the SAM sources)
   simrate the exchange rate at 1 M and 3 M, Sync Read and Fast Sync Read, on
           the simulated-clock rig (tests_hil_sim/simclock_rig.py: the firmware's
           clock moved by the wire model, not the host) against 0.9 x the bus
@@ -76,7 +79,8 @@ from perseus import trajectory as trj  # noqa: E402
 import sim_run  # noqa: E402  (analyse, read_record, goal_writes, crossing)
 import simclock_rig  # noqa: E402  (the simulated-clock rig: part simrate)
 
-ALL_PARTS = ("rate", "simrate", "smooth", "stop", "stopcrowd", "upload", "m3cpu", "m3", "busread", "dynamics")
+ALL_PARTS = ("rate", "simrate", "smooth", "stop", "stopcrowd", "upload", "m3cpu", "m3", "busread", "dynamics",
+             "vdueupload")
 DEFAULT_BAUDS = (57600, 1000000, 2000000, 4500000)
 # bus_baud values PERSEUS.CFG accepts; others (4 M, 4.5 M) go by perseus-native --baud
 CFG_BAUDS = (9600, 57600, 115200, 1000000, 2000000, 3000000)
@@ -812,6 +816,28 @@ def bench_upload(binary, work, repeat):
     ]
 
 
+def bench_vdue_upload(work):
+    """Issue 23 §5 on the Due image: the largest upload's verdict after its last byte."""
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    import due_build
+    try:
+        due_build.locate()
+    except due_build.SourcesMissing:
+        log("vdueupload skipped: the Arduino SAM core / WiFi / SD sources are absent (no Due image)")
+        return []
+    out = os.path.join(ROOT, "build", "due")
+    if due_build.main(["--out", out]) != 0:
+        raise BenchError("make due failed")
+    from virtual_due import upload_check
+    os.makedirs(os.path.join(work, "vdue_upload"), exist_ok=True)
+    r = upload_check.measure(os.path.join(out, "perseus-due.elf"), os.path.join(work, "vdue_upload"), 1024)
+    if not r["verdict"].startswith("ok stored"):
+        raise BenchError("vdueupload: the upload was refused: %s" % r["verdict"])
+    return [Row("Due image: upload 1024 waypoints, last byte to verdict", r["after_last_byte_s"], "s", 0.5, "max",
+                "virtual Due, simulated time, %d B over the virtual WiFi, authenticated (checked as it arrives); "
+                "put to verdict %.2f s simulated" % (r["bytes"], r["upload_s"]), "%.3f")]
+
+
 # --- CPU cost (ARM emulator) --------------------------------------------------------
 
 def bench_m3cpu():
@@ -1076,7 +1102,8 @@ def main(argv=None):
             ("upload", lambda: bench_upload(binary, work, a.repeat)),
             ("m3cpu", lambda: bench_m3cpu()),
             ("m3", lambda: bench_m3(work)),
-            ("busread", bench_bus_read)]
+            ("busread", bench_bus_read),
+            ("vdueupload", lambda: bench_vdue_upload(work))]
     for name, fn in jobs:
         if name not in parts:
             continue
