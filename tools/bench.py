@@ -833,9 +833,16 @@ def bench_vdue_upload(work):
     r = upload_check.measure(os.path.join(out, "perseus-due.elf"), os.path.join(work, "vdue_upload"), 1024)
     if not r["verdict"].startswith("ok stored"):
         raise BenchError("vdueupload: the upload was refused: %s" % r["verdict"])
+    c = upload_check.measure_console(os.path.join(out, "perseus-due.elf"), os.path.join(work, "vdue_upload"), 1024)
+    if not c["verdict"].startswith("ok stored"):
+        raise BenchError("vdueupload: the upload over the console was refused: %s" % c["verdict"])
+    line_s = 10.0 * (c["bytes"] + 24) / SERIAL_BAUD   # put line + data at 10 bits a byte
     return [Row("Due image: upload 1024 waypoints, last byte to verdict", r["after_last_byte_s"], "s", 0.5, "max",
                 "virtual Due, simulated time, %d B over the virtual WiFi, authenticated (checked as it arrives); "
-                "put to verdict %.2f s simulated" % (r["bytes"], r["upload_s"]), "%.3f")]
+                "put to verdict %.2f s simulated" % (r["bytes"], r["upload_s"]), "%.3f"),
+            Row("Due image: the same over the 115 200-baud console, last byte to verdict", c["after_last_byte_s"],
+                "s", 0.5, "max", "the console cannot be held back, the check lags it; put to verdict %.2f s "
+                "simulated, the bytes' own time on the line %.2f s" % (c["upload_s"], line_s), "%.3f")]
 
 
 # --- CPU cost (ARM emulator) --------------------------------------------------------

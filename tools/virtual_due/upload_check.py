@@ -4,7 +4,7 @@
 authenticated, and the simulated time from the firmware taking the file's last byte from the
 shield to the verdict (`ok stored ...`) leaving it.
 
-  tools/virtual_due/upload_check.py [ELF] [--waypoints 1024] [--profile]
+  tools/virtual_due/upload_check.py [ELF] [--waypoints 1024] [--profile | --console]
 
 Runs on the developer's PC, in one process: the virtual Due (chain emulator on USART0, a card
 image, the WiFi shield bridged to localhost) in a thread, not paced (the figures are simulated
@@ -12,7 +12,9 @@ time), and host_tools' Link over the bridge. Over the WiFi, not the console: the
 model knows when the firmware took the file's last byte (`WifiShield.watch`) and when each reply
 left (`WifiShield.replies`), and TCP holds the bytes the firmware has not taken yet, so the
 host can hand over the whole file at once and the firmware sets the pace: the hardest case
-for the time after the last byte. --profile prints where the slices of that interval ended
+for the time after the last byte. --console: the same file over the console UART at 115 200
+baud instead (no flow control: the firmware cannot hold it back, so its check may lag the
+bytes further). --profile prints where the slices of that interval ended
 (function of the PC, and of LR), the most frequent first.
 
 Prints `upload check: N waypoints, B bytes: verdict T s after the last byte, upload U s
@@ -129,11 +131,64 @@ def measure(elf, work, n=1024, profile=False, timeout_s=900, data=None, before=N
             "verdict": line.decode("latin-1").strip(), "profile": hist}
 
 
+def measure_console(elf, work, n=1024, timeout_s=900):
+    """The same over the console (the programming port's UART at 115 200 baud, no flow
+    control: the firmware is never let to hold it back). The last byte is the UART's receive
+    register read for the file's last byte; the verdict, the time its line is on the console.
+    A dict as measure()'s (no profile, no listing)."""
+    from emulator.simtime import SimChain
+    card = os.path.join(work, "upload_check_card.img")
+    if os.path.exists(card):
+        os.remove(card)   # made by an earlier call of this module
+    sdcard.make_image(card, {"PERSEUS.CFG": "control_hz = 100\nbus_baud = 1000000\n"})
+    chain = SimChain(start_s=1.0, ids=(1, 2, 3, 4), baud=1000000, positions={1: 2048, 2: 2048, 3: 2048, 4: 1})
+    due = VirtualDue(elf, chain=chain, card=card)
+    data = largest_file(n)
+    put = b"put BIG %d %08x\n" % (len(data), zlib.crc32(data) & 0xFFFFFFFF)
+    got = {"rhr": 0, "last": None, "verdict": None, "t_up": None, "from": 0}
+    uart = due.uart
+    read = uart.read
+
+    def counting_read(off, size):   # the receive register read: the firmware took a byte
+        full = off == 0x18 and uart.rx is not None
+        v = read(off, size)
+        if full:
+            got["rhr"] += 1
+            if got["rhr"] == len(put) + len(data):
+                got["last"] = due.now
+        return v
+    uart.read = counting_read
+
+    def until(d):
+        if got["t_up"] is None and b"bring-up: done" in d.console_out:
+            got["t_up"], got["from"] = d.now, len(d.console_out)
+            d.type(put + data)
+        if got["t_up"] is not None and got["verdict"] is None:
+            tail = bytes(d.console_out[got["from"]:])
+            for key in (b"ok stored", b"error upload"):
+                i = tail.find(key)
+                if i >= 0 and b"\n" in tail[i:]:
+                    got["verdict"] = (d.now, tail[i:tail.index(b"\n", i)].decode("latin-1"))
+        return got["verdict"] is not None
+    wall0 = time.monotonic()
+    try:
+        due.run(until=until, max_s=600, max_wall_s=timeout_s)
+    finally:
+        due.card.close()
+    if got["verdict"] is None or got["last"] is None:
+        raise RuntimeError("no verdict over the console: %s" % bytes(due.console_out[-800:]).decode("latin-1"))
+    at, line = got["verdict"]
+    return {"waypoints": n, "bytes": len(data), "after_last_byte_s": (at - got["last"]) / MCK_HZ,
+            "upload_s": (at - got["t_up"]) / MCK_HZ, "wall_s": time.monotonic() - wall0, "verdict": line,
+            "profile": {}, "listing": []}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description="The upload check's time after the last byte, on the virtual Due.")
     ap.add_argument("elf", nargs="?", default=os.path.join(ROOT, "build/due/perseus-due.elf"))
     ap.add_argument("--waypoints", type=int, default=1024)
     ap.add_argument("--profile", action="store_true", help="where the slices of the upload ended")
+    ap.add_argument("--console", action="store_true", help="over the console UART (115 200 baud) instead")
     ap.add_argument("--work", default=os.path.join(ROOT, "build/due/virtual_due"))
     a = ap.parse_args(argv)
     if not os.path.isfile(a.elf):
@@ -141,7 +196,10 @@ def main(argv=None):
         return 3
     os.makedirs(a.work, exist_ok=True)
     try:
-        r = measure(a.elf, a.work, a.waypoints, a.profile)
+        if a.console:
+            r = measure_console(a.elf, a.work, a.waypoints)
+        else:
+            r = measure(a.elf, a.work, a.waypoints, a.profile)
     except Exception as e:  # noqa: BLE001 - one line for the user
         print("upload-check: FAILED: %s" % e)
         return 1
