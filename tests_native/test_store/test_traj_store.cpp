@@ -679,6 +679,36 @@ TEST_P(StoreTest, TheCheckAlongsideTheUploadLeavesLittleForTheCommit) {
   EXPECT_EQ(data, loaded(store, "BIG"));
 }
 
+// The last write fills a sector: the check has read it all before the commit.
+TEST_P(StoreTest, AnUploadOfWholeSectorsIsCheckedOnceToTheEnd) {
+  for (int refuse = 0; refuse < 2; ++refuse) {
+    std::string data = body(4 * STORE_WRITE_CHUNK, 9 + refuse);
+    if (refuse) data.replace(700, 3, "BAD");
+    char e[160] = "";
+    const char* name = refuse ? "SECTB" : "SECTA";
+    ASSERT_TRUE(store.upload_begin(name, static_cast<uint32_t>(data.size()), ref_crc32(data), e, sizeof e)) << e;
+    SliceSink s;
+    s.refuse_word = "BAD";
+    ASSERT_TRUE(store.upload_check_begin(s));
+    for (size_t at = 0; at < data.size(); at += 128) {
+      ASSERT_TRUE(store.upload_write(reinterpret_cast<const uint8_t*>(data.data() + at), 128, e, sizeof e)) << e;
+      for (int i = 0; i < 100 && store.upload_check_behind(); ++i) store.upload_check_step();
+    }
+    EXPECT_FALSE(store.upload_check_behind()) << "all read before the commit";
+    EXPECT_EQ(data.size(), store.upload_checked());
+    if (!refuse) EXPECT_EQ(data, s.data);
+    for (int i = 0; i < 5; ++i) store.upload_check_step();  // nothing left to take: no harm
+    EXPECT_TRUE(store.upload_checking());
+    TrajStore::Step r;
+    while ((r = store.upload_commit_step(s, err, sizeof err)) == TrajStore::STEP_MORE) {
+    }
+    EXPECT_EQ(refuse ? TrajStore::STEP_FAILED : TrajStore::STEP_DONE, r) << err;
+    EXPECT_EQ(1, s.begins) << "not started over at the commit";
+    EXPECT_EQ(1, s.finishes);
+    EXPECT_EQ(!refuse, store.exists(name));
+  }
+}
+
 TEST_P(StoreTest, TheCheckAlongsideTheUploadStillReportsARefusalAndKeepsTheOldVersion) {
   ASSERT_TRUE(upload(store, "PUSH", body(300, 1), sink, &msg)) << msg;
   std::string data = body(4000, 6);

@@ -548,8 +548,10 @@ void TrajStore::upload_check_step() {
   if (!upload_checking() || up_committing_ || !upload_check_behind()) return;
   int r = read_step();
   // A card fault ends the check early: the commit starts it over from the
-  // first byte and reports what the card does then.
-  if (r != STREAM_MORE) rd_.active = false;
+  // first byte and reports what the card does then. Any other end (a file
+  // whose last write filled a sector: all read before the commit) waits
+  // for the commit, which gets the same answer from read_step().
+  if (r == STREAM_OPEN || r == STREAM_READ) rd_.active = false;
 }
 
 void TrajStore::upload_check_drop() {
