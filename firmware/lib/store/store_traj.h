@@ -145,8 +145,9 @@ class TrajStore {
   // last few slices. upload_check_begin: after upload_begin, when the reader
   // is free (false if it is not, or there is no upload); upload_check_step,
   // once per loop(): a slice when the check is behind the card, nothing when
-  // it has caught up. upload_commit_step() takes the check over where it is
-  // (and starts it from the first byte when there was none).
+  // it has caught up. upload_commit_step(), given the same sink, takes the
+  // check over where it is (and starts it from the first byte when there
+  // was none).
   bool upload_check_begin(ContentSink& sink);
   void upload_check_step();
   // Gives the reader up (a run's load wants it): the check starts over at
