@@ -7,7 +7,10 @@
 #include <functional>
 #include <sstream>
 
+#include "../test_corpus/corpus_util.h"
 #include "app_auth.h"
+#include "app_traj_sink.h"
+#include "traj_check.h"
 #include "app_rig.h"
 #include "crypto_hmac.h"
 #include "link_text.h"
@@ -221,6 +224,42 @@ TEST_F(SliceTest, OverTheConsoleTheUploadIsTakenAsFastAsItComes) {
   EXPECT_EQ(base + data.size(), rig.board.console_stream.input_pos) << "LINK_UPLOAD_BURST a service, not held back";
   std::string end = rig.wait_reply_end(3000);
   EXPECT_TRUE(starts(end, "ok stored BIG")) << end;
+}
+
+// Checked as it comes over TCP (from the card, held to its pace) or all at
+// once: the same verdict, for every file of the corpus and the test vectors.
+TEST_F(SliceTest, OverTcpEveryCorpusFileGetsTheVerdictOfTheWholeFile) {
+  boot_with_key();
+  tcp_auth(0);
+  static Trajectory whole;
+  TrajLimits lim;
+  traj_default_limits(&lim);
+  int files = 0, stored = 0;
+  for (const char* sub : {"tests_native/corpus/traj", "tests_native/vectors/traj"}) {
+    const std::string dir = corpus::root() + sub;
+    for (const std::string& name : corpus::files(dir)) {
+      std::string data;
+      ASSERT_TRUE(corpus::read(dir + "/" + name, &data)) << name;
+      if (data.empty()) continue;  // put refuses 0 bytes before any check
+      TrajSink sink;
+      sink.setup(&whole, &lim, PERSEUS_LEGACY_INTERVAL_MS, false);  // as stored: a legacy file untimed
+      sink.begin();
+      sink.feed(data.data(), data.size());
+      char msg[200] = "";
+      bool ok = sink.finish(msg, sizeof msg);
+      uint32_t taken = 0, replied = 0;
+      std::string end = tcp_put_timed(rig, "CORPUS", data, &taken, &replied);
+      if (ok) {
+        EXPECT_TRUE(starts(end, "ok stored CORPUS")) << name << ": " << end;
+        ++stored;
+      } else {
+        EXPECT_EQ("error upload: " + std::string(msg) + "; 'CORPUS' unchanged", end) << name;
+      }
+      ++files;
+    }
+  }
+  EXPECT_GE(files, 80);
+  EXPECT_GE(stored, 4);
 }
 
 // A run's check takes the sink and the card's reader from the upload's check
