@@ -7,8 +7,8 @@ shield to the verdict (`ok stored ...`) leaving it.
   tools/virtual_due/upload_check.py [ELF] [--waypoints 1024] [--profile | --console]
 
 Runs on the developer's PC, in one process: the virtual Due (chain emulator on USART0, a card
-image, the WiFi shield bridged to localhost) in a thread, not paced (the figures are simulated
-time), and host_tools' Link over the bridge. Over the WiFi, not the console: the shield's
+image, the WiFi shield bridged to localhost) in a thread, its simulated clock never ahead of
+the wall clock (the figures are simulated time), and host_tools' Link over the bridge. Over the WiFi, not the console: the shield's
 model knows when the firmware took the file's last byte (`WifiShield.watch`) and when each reply
 left (`WifiShield.replies`), and TCP holds the bytes the firmware has not taken yet, so the
 host can hand over the whole file at once and the firmware sets the pace: the hardest case
@@ -65,9 +65,15 @@ def measure(elf, work, n=1024, profile=False, timeout_s=900, data=None, before=N
     chain = SimChain(start_s=1.0, ids=(1, 2, 3, 4), baud=1000000, positions={1: 2048, 2: 2048, 3: 2048, 4: 1})
     shield = wifi.WifiShield(0)
     due = VirtualDue(elf, chain=chain, card=card, wifi=shield)
-    state = {"stop": False, "error": None, "window": None, "samples": []}
+    state = {"stop": False, "error": None, "window": None, "samples": [], "wall0": time.monotonic()}
 
     def poll(d):
+        # never ahead of the wall clock: a host delayed by a loaded machine then costs the
+        # firmware no more simulated time than it took (no stall it would not see on the arm);
+        # the upload itself runs slower than real time anyway
+        ahead = d.sim_s() - (time.monotonic() - state["wall0"])
+        if ahead > 0.002:
+            time.sleep(min(ahead, 0.02))
         w = state["window"]
         if w is not None and profile:
             pc = d.pc()
