@@ -2,8 +2,8 @@
 (1 024 waypoints) uploaded to the Due image over the virtual WiFi, authenticated, gets its
 verdict within 0.5 s of simulated time after the firmware took its last byte, whether it is
 stored or refused (and a refusal keeps the old version). tools/virtual_due/upload_check.py does
-the upload; about 25 s of wall time each on an idle machine. Skipped, in one line, where the SAM core / WiFi / SD
-sources are absent."""
+the upload; about 25 s of wall time each on an idle machine. Skipped, in one line, where the
+SAM core / WiFi / SD sources are absent."""
 import os
 import re
 import sys
