@@ -18,6 +18,7 @@ void App::loop() {
   run_log_.service(APP_LOG_WRITE_BUDGET);
   watch_run_log();
   service_run_check();
+  service_upload_check();
   service_shelf();  // again: the card and the link may have taken a while
   hub_.service(now);
   if (banner_due_) {
