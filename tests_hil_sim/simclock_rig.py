@@ -12,8 +12,11 @@ simulated-clock rig"):
                  section 2); the cycle sends first and computes after, so
                  the bus carries the exchange meanwhile
   pre_us         the part of it before the first byte goes out: collecting
-                 the replies and encoding the two packets (default 15 us,
-                 PERSEUS_CYCLE_PRE_US)
+                 the replies and encoding the two packets (default as the Due
+                 image takes it on the virtual Due at the cost model's low
+                 bound, tools/virtual_due/budget.py: 39 us with Fast Sync
+                 Read, 63 us with Sync Read; the firmware's period assumes
+                 30 % more, PERSEUS_CYCLE_PRE_US / _PRE_SYNC_US)
   turnaround_ns  the master's RS-485 driver enable before each transmission
                  (default 1 us)
   RDT            Return Delay Time x 2 us, as the firmware configures it (0)
@@ -21,7 +24,7 @@ simulated-clock rig"):
                  and per Fast Sync Read section (default 20 us; simtime.py)
 
     PYTHONPATH=tools .venv/bin/python tests_hil_sim/simclock_rig.py [--baud 1000000] [--read fast|sync]
-        [--window 1.0] [--cycle-us 100] [--pre-us 15] [--latency-us 20] [--turnaround-ns 1000]
+        [--window 1.0] [--cycle-us 100] [--pre-us 39|63] [--latency-us 20] [--turnaround-ns 1000]
 
 prints the achieved exchange rate against the bus limit.
 """
@@ -47,6 +50,11 @@ def swing(duration_ms, name="SIMRATE"):
     """The benchmark's slow swing of every channel from the rig's rest pose."""
     import bench  # tools/bench.py (imported here: bench imports this module)
     return bench.swing_trajectory(duration_ms, name=name)
+
+
+# The steady cycle's first start bit after the control interrupt's entry on the Due image
+# (tools/virtual_due/budget.py, low bound: 38.4 us Fast Sync Read, 62.6 us Sync Read).
+MEASURED_PRE_US = {"fast": 39, "sync": 63}
 
 
 class TriggeredSimChain(SimChain):
@@ -76,7 +84,7 @@ class TriggeredSimChain(SimChain):
 class SimRig(object):
     """SimChain in this process, perseus-native --sim-bus as a subprocess."""
 
-    def __init__(self, workdir, baud=1000000, control_hz=1000, read="fast", cycle_us=100, pre_us=15,
+    def __init__(self, workdir, baud=1000000, control_hz=1000, read="fast", cycle_us=100, pre_us=None,
                  latency_us=DEFAULT_SERVO_LATENCY_S * 1e6, turnaround_ns=1000, start_us=1000000,
                  binary=None, ids=(1, 2, 3, 4), config=None):
         if read not in ("fast", "sync"):
@@ -84,7 +92,7 @@ class SimRig(object):
         self.workdir, self.baud, self.control_hz, self.read = workdir, baud, control_hz, read
         self.cycle_us, self.latency_us, self.turnaround_ns = cycle_us, float(latency_us), turnaround_ns
         self.start_us = start_us
-        self.pre_us = pre_us
+        self.pre_us = MEASURED_PRE_US[read] if pre_us is None else pre_us
         self.binary = binary or rig.default_binary()
         self.ids = tuple(ids)
         self.config = dict(config or {})
@@ -273,7 +281,8 @@ def main(argv=None):
     p.add_argument("--read", choices=("fast", "sync"), default="fast")
     p.add_argument("--window", type=float, default=1.0, help="simulated seconds measured")
     p.add_argument("--cycle-us", type=int, default=100, help="the cycle's CPU time in total")
-    p.add_argument("--pre-us", type=int, default=15, help="the part of it before the first byte")
+    p.add_argument("--pre-us", type=int, default=None,
+                   help="the part of it before the first byte (default: the virtual Due's, 39 fast / 63 sync)")
     p.add_argument("--latency-us", type=float, default=DEFAULT_SERVO_LATENCY_S * 1e6)
     p.add_argument("--turnaround-ns", type=int, default=1000)
     p.add_argument("--control-hz", type=int, default=1000)

@@ -140,7 +140,8 @@ def run_scenario(elf, name, bound="high", work=None, seconds=20.0, profile=False
                   "run failed name=BUDGET" in ln), None)
     if due.card is not None:
         due.card.close()
-    return {"kinds": due.kinds.table(), "profiles": due.kinds.profiles, "console": text, "ended": ended, "failure": failure,
+    return {"kinds": due.kinds.table(), "profiles": due.kinds.profiles, "first_bytes": due.kinds.first_bytes,
+            "console": text, "ended": ended, "failure": failure,
             "step": state["step"]}
 
 
@@ -177,6 +178,7 @@ def main(argv=None):
         print("budget: no image %s (build it with make due)" % a.elf, file=sys.stderr)
         return 3
     worst = {}   # kind -> (cycles, scenario)
+    first = {}   # kind -> (cycles to the first start bit, scenario)
     problems = []
     out = {"bound": a.bound, "budget_cycles": BUDGET_CYCLES, "scenarios": {}}
     for n in names:
@@ -188,6 +190,9 @@ def main(argv=None):
         for kind, cnt, longest, at in res["kinds"]:
             if longest > worst.get(kind, (0, ""))[0]:
                 worst[kind] = (longest, n)
+        for kind, fb in res["first_bytes"].items():
+            if fb > first.get(kind, (-1, ""))[0]:
+                first[kind] = (fb, n)
         if not a.json:
             top = max(res["kinds"], key=lambda r: r[2]) if res["kinds"] else ("-", 0, 0, 0)
             print("budget: %-9s worst %5d cycles (%s)%s" % (n, top[2], top[0], "; " + why if why else ""),
@@ -198,16 +203,21 @@ def main(argv=None):
                     print("budget:   %s %d: %s" % (kind, longest, ", ".join(
                         "%s %d" % (f.split("(")[0], c) for f, c in sorted(prof.items(), key=lambda kv: -kv[1])[:10])))
     over = {k: v for k, v in worst.items() if v[0] > BUDGET_CYCLES}
-    out["worst"] = {k: {"cycles": v[0], "scenario": v[1]} for k, v in worst.items()}
+    out["worst"] = {k: {"cycles": v[0], "scenario": v[1], "first_byte_cycles": first.get(k, (None,))[0]}
+                    for k, v in worst.items()}
     out["problems"] = problems
     if a.json:
         print(json.dumps(out))
     else:
         print("budget: the control interrupt per cycle kind, %s bound, worst over %s (budget %d cycles):" % (
             a.bound, ", ".join(names), BUDGET_CYCLES))
+        print("  %-58s %13s %5s  %-4s %-9s %s" % ("cycle kind (sent before -> sent)", "longest", "", "",
+                                                  "in", "first start bit"))
         for kind, (cyc, n) in sorted(worst.items(), key=lambda kv: -kv[1][0]):
-            print("  %-55s %5d cycles %6.1f us  %s  (%s)" % (kind, cyc, cyc / 84.0,
-                                                            "ok" if cyc <= BUDGET_CYCLES else "OVER", n))
+            fb = first.get(kind)
+            print("  %-58s %6d cycles %5.1f us  %-4s %-9s %s" % (
+                kind, cyc, cyc / 84.0, "ok" if cyc <= BUDGET_CYCLES else "OVER", n,
+                "%.1f us" % (fb[0] / 84.0) if fb else "-"))
         for p in problems:
             print("budget: FAILED %s" % p)
     return 1 if over or problems else 0

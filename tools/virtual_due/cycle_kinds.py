@@ -5,7 +5,8 @@ this one collects) and what this one put there, read from the bytes USART0 sent 
 phase: "read -> sync read". A cycle that sent nothing sends "nothing".
 
     kinds = CycleKinds(); kinds.enter(now); kinds.exit(now); kinds.burst(seq, data)
-    kinds.table() -> [(kind, cycles seen, longest in cycles, when)]"""
+    kinds.table() -> [(kind, cycles seen, longest in cycles, when)]
+    kinds.first_bytes -> {kind: latest first start bit after the entry, cycles}"""
 
 INSTRUCTIONS = {0x01: "ping", 0x02: "read", 0x03: "write", 0x08: "reboot", 0x82: "sync read",
                 0x83: "sync write", 0x8A: "fast sync read"}
@@ -42,6 +43,8 @@ class CycleKinds:
         self.by_kind = {}       # kind -> [count, longest cycles, entry cycle of the longest]
         self._before = "start"  # what the cycle before sent
         self.profiles = {}      # kind -> {function: cycles} of its longest entry (if profiled)
+        self.first_bytes = {}   # kind -> the latest its first start bit came after the entry, cycles
+        self._first = {}        # seq -> cycles from the entry to its first start bit
 
     def enter(self, now):
         self.seq += 1
@@ -55,6 +58,11 @@ class CycleKinds:
         self._length[self.open_seq] = (now - self._open_at, self._open_at, profile)
         self.open_seq = None
         self._settle(keep=4)
+
+    def first_byte(self, seq, cycles):
+        """Entry seq's first transmission began this many cycles after the entry."""
+        if seq is not None:
+            self._first.setdefault(seq, cycles)
 
     def burst(self, seq, data):
         """A transmission that started inside entry `seq` ended with these bytes."""
@@ -71,6 +79,9 @@ class CycleKinds:
             sent = " + ".join(dict.fromkeys(names)) if names else "nothing"
             kind = "%s -> %s" % (self._before, sent)
             self._before = sent
+            fb = self._first.pop(seq, None)
+            if fb is not None and fb > self.first_bytes.get(kind, -1):
+                self.first_bytes[kind] = fb
             row = self.by_kind.setdefault(kind, [0, 0, 0])
             row[0] += 1
             if d > row[1]:

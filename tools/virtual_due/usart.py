@@ -77,6 +77,7 @@ class Usart(Peripheral):
             t5 = self.due.isr_open.get(16 + 32)
             if t5 is not None:
                 self.first_byte_delay.append(now - t5)
+                self.due.kinds.first_byte(self.burst_seq, now - t5)
 
     # --- the model ------------------------------------------------------------------
     def advance(self, now):

@@ -137,7 +137,8 @@ uint32_t Chain::max_rate_hz(uint32_t baud, uint16_t return_delay_us, bool fast) 
   uint32_t t = exchange_time_us(baud, return_delay_us, fast);
   if (t == 0xFFFFFFFFu) return 0;
   uint64_t need = static_cast<uint64_t>(t) + static_cast<uint64_t>(t) * PERSEUS_RATE_SLACK_PERCENT / 100 +
-                  PERSEUS_CYCLE_PRE_US + PERSEUS_BUS_TURNAROUND_US + PERSEUS_CHANNELS * PERSEUS_SERVO_LATENCY_US;
+                  (fast ? PERSEUS_CYCLE_PRE_US : PERSEUS_CYCLE_PRE_SYNC_US) + PERSEUS_BUS_TURNAROUND_US +
+                  PERSEUS_CHANNELS * PERSEUS_SERVO_LATENCY_US;
   if (need < PERSEUS_CYCLE_CPU_US) need = PERSEUS_CYCLE_CPU_US;
   uint64_t hz = 1000000ull / need;
   return hz > PERSEUS_MAX_CONTROL_HZ ? PERSEUS_MAX_CONTROL_HZ : static_cast<uint32_t>(hz);

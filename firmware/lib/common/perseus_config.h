@@ -100,8 +100,13 @@
 // What a control period must hold beside the exchange's wire time and Return
 // Delay Times (Chain::max_rate_hz), on the Due. The cycle sends first and
 // computes after (App::control_cycle), so only its first part precedes the
-// first byte: collecting the replies and encoding the two packets (~1 300
-// cycles, a stated figure, docs/performance.md); the rest of its CPU time
+// first byte: collecting the replies and encoding the two packets. Measured
+// on the Due image in the virtual Due (tools/virtual_due/budget.py, the
+// steady cycle's first start bit after the interrupt's entry): 38.4 us with
+// Fast Sync Read, 62.6 us with Sync Read (four replies to take) at the cost
+// model's low bound, 62.7 / 99.2 us at its high bound; the period assumes the
+// low bound + 30 % (the flash accelerator makes most fetches near the low
+// bound). The rest of its CPU time
 // (the budget of one cycle: 8 400 cycles at 84 MHz) overlaps the exchange,
 // and the period must still hold all of it. Each status packet's (and Fast
 // Sync Read section's) reply latency beyond RDT, ~20 us measured on AX-12 at
@@ -110,7 +115,8 @@
 // a share of the wire time for replies that come a little later than that.
 // Measured on the simulated-clock rig (tests_hil_sim/simclock_rig.py).
 #define PERSEUS_CYCLE_CPU_US 100
-#define PERSEUS_CYCLE_PRE_US 15
+#define PERSEUS_CYCLE_PRE_US 50
+#define PERSEUS_CYCLE_PRE_SYNC_US 82
 #define PERSEUS_SERVO_LATENCY_US 20
 #define PERSEUS_BUS_TURNAROUND_US 1
 #define PERSEUS_RATE_SLACK_PERCENT 1
