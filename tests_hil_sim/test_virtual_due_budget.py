@@ -1,0 +1,68 @@
+"""The control interrupt's budget on the Due image (issue 23 §3), per cycle kind, on the virtual
+Due (tools/virtual_due/budget.py): what the cycle before sent and what this one sent, read from
+the bus. Each test is a defect that was over the 8 400 cycles and is not any more:
+  - a smooth cycle entering a short segment worked the segment out itself (10 111 cycles);
+  - the read-back's one 107-byte Read took its reply and 23 compares at once (12 162, high bound);
+  - at the bus's fastest rate the period assumed 15 us to the first byte: replies still arriving
+    at the next tick took the byte-wise decoder (10 340).
+About 10 s of wall time a scenario. Skipped, in one line, where the SAM core / WiFi / SD sources
+are absent. What is still over (console traffic while loop() lags, corrupt replies, Sync Read at
+the high bound) is in make bench's vduebudget rows, as MISS."""
+import os
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+import due_build  # noqa: E402
+
+try:
+    due_build.locate()
+except due_build.SourcesMissing:
+    pytest.skip("Arduino SAM core 1.6.12 / WiFi 1.2.7 / SD 1.3.0 sources absent (ARDUINO_SAM_DIR etc.): "
+                "no Due image for the virtual Due", allow_module_level=True)
+
+from virtual_due import budget  # noqa: E402
+
+STEADY_FAST = "sync write + fast sync read -> sync write + fast sync read"
+
+
+@pytest.fixture(scope="module")
+def elf():
+    out = os.path.join(ROOT, "build/due")
+    assert due_build.main(["--out", out]) == 0
+    return os.path.join(out, "perseus-due.elf")
+
+
+def _run(elf, tmp_path, name, bound):
+    r = budget.run_scenario(elf, name, bound, work=str(tmp_path))
+    assert budget.check(name, r) is None, (budget.check(name, r), r["console"][-800:])
+    kinds = {k: longest for k, n, longest, at in r["kinds"]}
+    assert STEADY_FAST in kinds or name == "syncread", sorted(kinds)   # the run's own cycles were seen
+    return kinds
+
+
+@pytest.mark.parametrize("name", ["push", "short20", "short1"])
+def test_no_smooth_cycle_works_out_a_segment_itself(elf, tmp_path, name):
+    # 20 ms and 1 ms segments at 100 Hz: two cycles a segment or less; the high bound
+    kinds = _run(elf, tmp_path, name, "high")
+    assert kinds[STEADY_FAST] <= budget.BUDGET_CYCLES, kinds[STEADY_FAST]
+
+
+def test_the_read_back_is_spread_over_cycles(elf, tmp_path):
+    kinds = _run(elf, tmp_path, "push", "high")
+    reads = {k: v for k, v in kinds.items() if k.startswith("read ->")}
+    assert "read -> read" in reads and "read -> sync read" in reads, sorted(kinds)
+    assert max(reads.values()) <= budget.BUDGET_CYCLES, reads
+
+
+def test_at_the_fastest_rate_every_reply_is_whole_at_the_next_tick(elf, tmp_path):
+    kinds = _run(elf, tmp_path, "fast20", "low")
+    assert kinds[STEADY_FAST] <= budget.BUDGET_CYCLES, kinds[STEADY_FAST]
+    assert max(kinds.values()) <= budget.BUDGET_CYCLES, kinds
+
+
+@pytest.mark.parametrize("name", ["syncread", "console"])
+def test_at_the_low_bound_every_cycle_kind_fits(elf, tmp_path, name):
+    kinds = _run(elf, tmp_path, name, "low")
+    assert max(kinds.values()) <= budget.BUDGET_CYCLES, kinds
