@@ -18,12 +18,13 @@ out=${FUZZ_BUILD:-$top/build/fuzz}
 CXX=${FUZZ_CXX:-clang++}
 fuzzdir=$top/tests_native/fuzz
 
-if ! command -v "$CXX" >/dev/null; then
-  echo "fuzz.sh: $CXX not found (Debian: apt-get install clang)" >&2
+if ! [[ $seconds =~ ^[0-9]+$ ]] || (( seconds < 1 )); then
+  # 0 is libFuzzer's "no time limit": the run would never end
+  echo "fuzz.sh: SECONDS must be a whole number of 1 or more, got '$seconds'" >&2
   exit 2
 fi
-if ! [[ $seconds =~ ^[0-9]+$ ]]; then
-  echo "fuzz.sh: SECONDS must be a whole number, got '$seconds'" >&2
+if ! command -v "$CXX" >/dev/null; then
+  echo "fuzz.sh: $CXX not found (Debian: apt-get install clang)" >&2
   exit 2
 fi
 

@@ -121,3 +121,20 @@ def test_bus_limit_comes_from_the_packet_layouts_and_the_servo_count():
     assert abs(1.0 / bench.bus_limit_hz(57600, "fast", rdt_us=500) - (116 * 10 / 57600.0 + 4 * 500e-6)) < 1e-12
     with pytest.raises(ValueError):
         bench.exchange_bytes("bulk")
+
+
+def test_fuzz_seconds_zero_is_refused_not_run_forever(tmp_path, capsys):
+    # libFuzzer's -max_total_time=0 has no limit: `--fuzz-seconds 0` once hung make bench
+    with pytest.raises(SystemExit) as e:
+        bench.main(["--only", "busread", "--fuzz-seconds", "0", "--campaign-runs", "0", "--out", str(tmp_path)])
+    assert e.value.code == 2
+    assert "--fuzz-seconds must be 1 or more" in capsys.readouterr().err
+
+
+def test_fuzz_sh_refuses_zero_seconds():
+    import os
+    import subprocess
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    p = subprocess.run(["bash", os.path.join(root, "scripts", "fuzz.sh"), "0"], capture_output=True, text=True,
+                       timeout=60)
+    assert p.returncode == 2 and "1 or more" in p.stderr, (p.returncode, p.stderr)
