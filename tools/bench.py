@@ -31,6 +31,12 @@ references are independent of the firmware under test:
   vdueupload  the Due image in the virtual Due: the 1 024-waypoint upload over the
           virtual WiFi, simulated time from its last byte to the verdict against
           0.5 s (tools/virtual_due/upload_check.py; skipped without the SAM sources)
+  vduebudget  the Due image in the virtual Due: the control interrupt's longest entry
+          to exit per cycle kind (what the cycle before and this one put on the bus)
+          over every workload of tools/virtual_due/budget.py, at the cost model's high
+          bound (the verdict, against 8 400 cycles) and its low bound; and the steady
+          cycle's first start bit against the period's assumption (skipped without
+          the SAM sources)
   simrate the exchange rate at 1 M and 3 M, Sync Read and Fast Sync Read, on
           the simulated-clock rig (tests_hil_sim/simclock_rig.py: the firmware's
           clock moved by the wire model, not the host) against 0.9 x the bus
@@ -79,7 +85,7 @@ import sim_run  # noqa: E402  (analyse, read_record, goal_writes, crossing)
 import simclock_rig  # noqa: E402  (the simulated-clock rig: part simrate)
 
 ALL_PARTS = ("rate", "simrate", "smooth", "stop", "stopcrowd", "upload", "m3cpu", "m3", "busread", "dynamics",
-             "vdueupload")
+             "vdueupload", "vduebudget")
 DEFAULT_BAUDS = (57600, 1000000, 2000000, 4500000)
 # bus_baud values PERSEUS.CFG accepts; others (4 M, 4.5 M) go by perseus-native --baud
 CFG_BAUDS = (9600, 57600, 115200, 1000000, 2000000, 3000000)
@@ -843,6 +849,52 @@ def bench_vdue_upload(work):
                 "simulated, the bytes' own time on the line %.2f s" % (c["upload_s"], line_s), "%.3f")]
 
 
+def bench_vdue_budget(work):
+    """Issue 23 §3-§4 on the Due image: the control interrupt per cycle kind over every workload
+    (tools/virtual_due/budget.py), high bound judged, low bound beside it; the first start bit."""
+    import due_build
+    try:
+        due_build.locate()
+    except due_build.SourcesMissing:
+        log("vduebudget skipped: the Arduino SAM core / WiFi / SD sources are absent (no Due image)")
+        return []
+    out = os.path.join(ROOT, "build", "due")
+    if due_build.main(["--out", out]) != 0:
+        raise BenchError("make due failed")
+    from virtual_due import budget
+    elf = os.path.join(out, "perseus-due.elf")
+    worst = {"high": {}, "low": {}}
+    first = {}
+    for bound in ("high", "low"):
+        for name in budget.SCENARIOS:
+            r = budget.run_scenario(elf, name, bound, work=os.path.join(work, "vdue_budget"))
+            why = budget.check(name, r)
+            if why:
+                raise BenchError("vduebudget %s (%s bound): %s" % (name, bound, why))
+            for kind, n, longest, at in r["kinds"]:
+                if longest > worst[bound].get(kind, (0, ""))[0]:
+                    worst[bound][kind] = (longest, name)
+            if bound == "low":
+                for kind, fb in r["first_bytes"].items():
+                    first[kind] = max(first.get(kind, 0), fb)
+            log("vduebudget %s, %s bound: worst %d cycles" % (name, bound, max(v[2] for v in r["kinds"])))
+    rows = []
+    for kind, (cyc, name) in sorted(worst["high"].items(), key=lambda kv: -kv[1][0]):
+        lo = worst["low"].get(kind, (0, "-"))
+        rows.append(Row("Due image: control interrupt, %s" % kind, cyc, "cycles", budget.BUDGET_CYCLES, "max",
+                        "virtual Due, high bound, worst in %s; low bound %d (%s); workloads: %s" % (
+                            name, lo[0], lo[1], ",".join(budget.SCENARIOS)), "%d"))
+    for kind, pre in (("sync write + fast sync read -> sync write + fast sync read", "PERSEUS_CYCLE_PRE_US 50"),
+                      ("sync write + sync read -> sync write + sync read", "PERSEUS_CYCLE_PRE_SYNC_US 82")):
+        if kind in first:
+            assumed = int(pre.split()[1])
+            rows.append(Row("Due image: first start bit after the entry, %s" % kind.split(" -> ")[1],
+                            first[kind] / 84.0, "us", assumed, "max",
+                            "virtual Due, low bound, steady cycle, worst over the workloads; the period assumes %s"
+                            % pre, "%.1f"))
+    return rows
+
+
 # --- CPU cost (ARM emulator) --------------------------------------------------------
 
 def bench_m3cpu():
@@ -1084,6 +1136,9 @@ def main(argv=None):
     bad = [x for x in parts if x not in ALL_PARTS]
     if bad or a.repeat < 1:
         p.error("unknown part(s) %s (expected %s), --repeat >= 1" % (",".join(bad), ",".join(ALL_PARTS)))
+    if a.fuzz_seconds < 1 and not a.no_fuzz:
+        # libFuzzer takes 0 as "no time limit": the bench would never end
+        p.error("--fuzz-seconds must be 1 or more (got %d); --no-fuzz skips the fuzzers" % a.fuzz_seconds)
     try:
         bauds = [int(x) for x in a.bauds.split(",") if x.strip()]
     except ValueError:
@@ -1108,7 +1163,8 @@ def main(argv=None):
             ("m3cpu", lambda: bench_m3cpu()),
             ("m3", lambda: bench_m3(work)),
             ("busread", bench_bus_read),
-            ("vdueupload", lambda: bench_vdue_upload(work))]
+            ("vdueupload", lambda: bench_vdue_upload(work)),
+            ("vduebudget", lambda: bench_vdue_budget(work))]
     for name, fn in jobs:
         if name not in parts:
             continue

@@ -74,6 +74,7 @@ def run_scenario(elf, name, bound="high", work=None, seconds=20.0, profile=False
     from xh430emu.simtime import SimChain
     sc = SCENARIOS[name]
     work = work or tempfile.mkdtemp(prefix="vdue-budget-")
+    os.makedirs(work, exist_ok=True)
     card = os.path.join(work, "card_%s.img" % name)
     if os.path.exists(card):
         os.remove(card)
