@@ -864,7 +864,7 @@ def bench_vdue_budget(work):
     from virtual_due import budget
     elf = os.path.join(out, "perseus-due.elf")
     worst = {"high": {}, "low": {}}
-    first = {}
+    first, first_clean = {}, {}   # the latter without the faults workload
     for bound in ("high", "low"):
         for name in budget.SCENARIOS:
             r = budget.run_scenario(elf, name, bound, work=os.path.join(work, "vdue_budget"))
@@ -877,6 +877,8 @@ def bench_vdue_budget(work):
             if bound == "low":
                 for kind, fb in r["first_bytes"].items():
                     first[kind] = max(first.get(kind, 0), fb)
+                    if not budget.SCENARIOS[name].get("faults"):
+                        first_clean[kind] = max(first_clean.get(kind, 0), fb)
             log("vduebudget %s, %s bound: worst %d cycles" % (name, bound, max(v[2] for v in r["kinds"])))
     rows = []
     for kind, (cyc, name) in sorted(worst["high"].items(), key=lambda kv: -kv[1][0]):
@@ -890,8 +892,9 @@ def bench_vdue_budget(work):
             assumed = int(pre.split()[1])
             rows.append(Row("Due image: first start bit after the entry, %s" % kind.split(" -> ")[1],
                             first[kind] / 84.0, "us", assumed, "max",
-                            "virtual Due, low bound, steady cycle, worst over the workloads; the period assumes %s"
-                            % pre, "%.1f"))
+                            "virtual Due, low bound, steady cycle, worst over the workloads (%.1f us without the "
+                            "faults one: a corrupt reply's byte-wise decode comes first); the period assumes %s"
+                            % (first_clean.get(kind, 0) / 84.0, pre), "%.1f"))
     return rows
 
 
