@@ -118,3 +118,59 @@ def test_a_fault_mid_run_is_reported_with_the_servo_id_and_the_run_ends(tmp_path
         assert 0 < goals[-1] - t_inj < 0.1
     finally:
         vd.close()
+
+
+def _run_mid_way(vd):
+    port = vd.wait_ready()
+    link = Link.tcp("127.0.0.1", port, timeout=20)
+    link.authenticate(vd.key)
+    reply = link.upload("PUSH", lu.preset("push"), timeout=60)
+    assert reply.text.startswith("stored"), reply.line
+    t_cmd, seen = lu.run_to_waypoint(link, "PUSH", 5)
+    return port, link, seen
+
+
+def test_the_card_removed_mid_run_is_told_and_the_run_goes_on(tmp_path):
+    # the run log cannot be written: the operator is told once, the arm finishes the maneuver
+    # (stopping it half-way would be the surprise), nothing hangs: the firmware still answers
+    vd = Running(tmp_path)
+    try:
+        port, link, seen = _run_mid_way(vd)
+        vd.due.card.remove()
+        told = lu.wait_event(link, r"^log R\d+ write failed: .*\(the run goes on\)", 30, seen)
+        end = lu.wait_event(link, r"^run (finished|stopped|failed)", 30, seen)
+        assert end.startswith("run finished name=PUSH") and "waypoints=23/23" in end, (told, end)
+        st = link.command("status", timeout=20)
+        assert any(line.startswith("last_run=PUSH result=finished") for line in st.data), st.data
+        link.close()
+        assert vd.error is None and vd.due.failure is None
+    finally:
+        vd.close()
+
+
+def test_the_controller_gone_mid_run_holds_the_arm(tmp_path):
+    # the laptop that started the run drops off the WiFi (its connection closes without giving
+    # control up): on_controller_lost's default holds the arm where it is
+    vd = Running(tmp_path)
+    try:
+        port, link, seen = _run_mid_way(vd)
+        link.close()
+        t_gone = vd.chain.now()
+        time.sleep(1.5)
+        other = Link.tcp("127.0.0.1", port, timeout=20)
+        other.authenticate(vd.key)
+        st = other.command("status", timeout=20)
+        assert any(line.startswith("last_run=PUSH result=stopped") for line in st.data), st.data
+        other.close()
+        assert b"on_controller_lost=hold" in vd.due.console_out
+        # the goals stop moving soon after the close (the run had 1.5 s to go): the hold's goal
+        # write, if any, is the last, within 0.3 s
+        rec = vd.chain.record
+        goals = [(i["t_wire"], tuple(sorted((i["values"] or {}).items())))
+                 for i in rec.instructions if i["instruction"] == "sync_write" and i["address"] == lu.GOAL_POSITION]
+        assert goals and goals[0][0] < t_gone, "no goal was written during the run"
+        assert goals[-1][0] < t_gone + 0.3, (goals[-1][0] - t_gone)
+        assert len(set(g for t, g in goals if t > t_gone + 0.1)) <= 1
+        assert vd.error is None and vd.due.failure is None
+    finally:
+        vd.close()
