@@ -389,3 +389,33 @@ TEST(ReadBack, BringUpReadsEveryBlockFromEveryActuator) {
     for (uint8_t b = 0; b < kVerifyBlockCount; ++b) EXPECT_EQ(kVerifyBlocks[b].first, firsts[b]);
   }
 }
+
+// Beside the settings, the read-back checks the Bus Watchdog (armed after
+// bring-up, disarmed before every torque on): a servo that acknowledges the
+// write but keeps its old value is named, at bring-up and at torque on.
+TEST(BringupReadBack, ABusWatchdogThatDoesNotHoldIsNamed) {
+  {
+    ChainRig rig;
+    rig.bus.servo(2).forget_addr = A_WATCHDOG;
+    ChainJobResult r = rig.run_job(JOB_BRINGUP);
+    EXPECT_FALSE(r.ok);
+    EXPECT_EQ(2, r.failed_id);
+    char text[96];
+    snprintf(text, sizeof text, "ID 2 (R1): Bus Watchdog (address 98) reads 0, expected %d", PERSEUS_BUS_WATCHDOG_20MS);
+    EXPECT_TRUE(contains(r.message, text)) << r.message;
+    EXPECT_FALSE(rig.chain.online());
+  }
+  {
+    ChainRig rig;
+    ChainJobResult up = rig.run_job(JOB_BRINGUP);
+    ASSERT_TRUE(up.ok) << up.message;
+    rig.bus.servo(3).forget_addr = A_WATCHDOG;  // keeps the armed value through torque on's disarm
+    ChainJobResult r = rig.run_job(JOB_TORQUE_ON);
+    EXPECT_FALSE(r.ok);
+    EXPECT_EQ(3, r.failed_id);
+    char text[96];
+    snprintf(text, sizeof text, "ID 3 (R2): Bus Watchdog (address 98) reads %d, expected 0", PERSEUS_BUS_WATCHDOG_20MS);
+    EXPECT_TRUE(contains(r.message, text)) << r.message;
+    EXPECT_FALSE(rig.chain.torque_on());
+  }
+}

@@ -5,6 +5,11 @@
 
 #include <string.h>
 
+#include <algorithm>
+#include <array>
+#include <vector>
+
+#include "motion_rig.h"
 #include "motion_shelf.h"
 #include "traj_interp.h"
 #include "../test_traj/traj_test_util.h"
@@ -144,4 +149,112 @@ TEST(SegmentShelf, ServiceKeepsOnlyWhatTheNextSamplesNeed) {
   for (uint8_t i = 0; i < v.count; ++i) seg0 = seg0 || v.slots[i].key.load() == (3u << 16);
   EXPECT_TRUE(seg0);
   EXPECT_EQ(shelf.service(g_t, ShelfRequest{0, TRAJ_NO_SEGMENT, 0}, 10000), 0u);  // no run: no work
+}
+
+// 10 ms segments: the samples of the next 20 ms (every 10 ms, each +-200 us)
+// fall in exactly the next three segments; the shelf holds those, prepares
+// each once, and replaces only the one no sample needs any more.
+TEST(SegmentShelf, ServicePreparesExactlyTheSegmentsOfTheNextSamples) {
+  traj_clear(&g_t);
+  for (uint16_t k = 0; k < 40; ++k) traj_add(&g_t, k * 10u, (uint16_t)(2048 + k), 2048, 2048, 1);
+  static SegmentShelf shelf;
+  shelf.clear();
+  auto keys = [&]() {
+    std::vector<uint32_t> out;
+    const TrajShelf v = shelf.view(9);
+    for (uint8_t i = 0; i < v.count; ++i)
+      if (v.slots[i].key.load() != TRAJ_NO_KEY) out.push_back(v.slots[i].key.load() & 0xFFFFu);
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  // the cursor in segment 3 at t = 35 ms: samples at 45, 55, 65 ms
+  ShelfRequest req = {9, 3, 35000};
+  EXPECT_EQ(3u, shelf.service(g_t, req, 10000));
+  EXPECT_EQ((std::vector<uint32_t>{4, 5, 6}), keys());
+  EXPECT_EQ(3u, shelf.prepared());
+  EXPECT_EQ(0u, shelf.service(g_t, req, 10000));  // all there: none again
+  EXPECT_EQ(3u, shelf.prepared());
+  // samples 100 us before a waypoint: each on both sides of it, four segments
+  req = {9, 2, 29900};
+  shelf.clear();
+  EXPECT_EQ(4u, shelf.service(g_t, req, 10000));
+  EXPECT_EQ((std::vector<uint32_t>{3, 4, 5, 6}), keys());
+  // the cursor moves on to segment 4 at 45 ms: 7 comes in, 4 (entered) may go
+  shelf.clear();
+  req = {9, 3, 35000};
+  shelf.service(g_t, req, 10000);
+  req = {9, 4, 45000};
+  EXPECT_EQ(1u, shelf.service(g_t, req, 10000));
+  std::vector<uint32_t> k = keys();
+  EXPECT_TRUE(std::find(k.begin(), k.end(), 7u) != k.end());
+  for (uint32_t s : {5u, 6u}) EXPECT_TRUE(std::find(k.begin(), k.end(), s) != k.end()) << s;
+  // the keys carry the tag: another run's view sees none of them
+  const TrajShelf other = shelf.view(8);
+  for (uint8_t i = 0; i < other.count; ++i) EXPECT_NE(8u, other.slots[i].key.load() >> 16);
+  // clear empties every slot, the first included
+  shelf.clear();
+  EXPECT_TRUE(keys().empty());
+  EXPECT_EQ(0u, shelf.prepared());
+  // no period: nothing to foresee
+  EXPECT_EQ(0u, shelf.service(g_t, req, 0));
+}
+
+TEST(SegmentShelf, TheRunTagIsNeverZeroNorAllOnes) {
+  EXPECT_EQ(1, shelf_next_tag(0));
+  EXPECT_EQ(2, shelf_next_tag(1));
+  EXPECT_EQ(0xFFFE, shelf_next_tag(0xFFFD));
+  EXPECT_EQ(1, shelf_next_tag(0xFFFE));
+  EXPECT_EQ(2, shelf_next_tag(0xFFFF));
+}
+
+// The executor with the shelf a loop() services between its cycles: every
+// segment entry of a short-segment run takes a prepared segment, none works
+// its segment out in the cycle; without a shelf (or with tag 0) all do, and
+// the goals are the same. Before any run it asks the loop for nothing.
+namespace {
+struct ShelfRun {
+  uint32_t shelved, worked;
+  std::vector<std::array<uint16_t, PERSEUS_CHANNELS>> goals;
+};
+ShelfRun run_with(const Trajectory& t, bool attach, uint16_t tag) {
+  static SegmentShelf shelf;
+  shelf.clear();
+  Rig rig;
+  if (attach) rig.ex.attach_shelf(&shelf);
+  EXPECT_EQ(0u, rig.ex.shelf_request().tag);
+  EXPECT_EQ(TRAJ_NO_SEGMENT, rig.ex.shelf_request().seg);
+  EXPECT_EQ(0u, rig.ex.shelf_request().t_us);
+  rig.place_at(t.wp[0]);
+  const char* why = nullptr;
+  EXPECT_TRUE(rig.ex.start(t, MODE_SMOOTH, rig.fb, rig.now_us, &why, tag)) << (why ? why : "");
+  ShelfRun out = {0, 0, {}};
+  for (int n = 0; n < 400 && rig.ex.running(); ++n) {
+    ShelfRequest req = rig.ex.shelf_request();
+    if (req.tag == 0) req = ShelfRequest{tag, TRAJ_NO_SEGMENT, 0};  // as App::service_shelf
+    shelf.service(t, req, rig.period_us);
+    CycleRecord r = rig.tick();
+    std::array<uint16_t, PERSEUS_CHANNELS> g;
+    for (int i = 0; i < PERSEUS_CHANNELS; ++i) g[i] = r.out.goal[i];
+    out.goals.push_back(g);
+  }
+  out.shelved = rig.ex.segments_shelved();
+  out.worked = rig.ex.segments_worked();
+  EXPECT_EQ(0u, rig.ex.shelf_request().tag) << "the run is over: nothing to work for";
+  return out;
+}
+}  // namespace
+
+TEST(SegmentShelf, TheExecutorTakesEverySegmentFromTheShelf) {
+  traj_clear(&g_t);
+  for (uint16_t k = 0; k < 60; ++k)
+    traj_add(&g_t, k * 20u, (uint16_t)(2048 + 2 * k), (uint16_t)(2048 - k), 2048, 1);
+  ShelfRun with = run_with(g_t, true, 5);
+  ShelfRun alone = run_with(g_t, false, 5);
+  ShelfRun untagged = run_with(g_t, true, 0);
+  ASSERT_GT(alone.worked, 40u);
+  EXPECT_EQ(0u, with.worked);
+  EXPECT_GT(with.shelved, 40u);
+  EXPECT_EQ(alone.worked, untagged.worked);
+  EXPECT_EQ(0u, untagged.shelved);
+  EXPECT_EQ(alone.goals, with.goals);
 }

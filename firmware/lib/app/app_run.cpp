@@ -128,7 +128,7 @@ void App::start_run(Session& s, uint8_t mode, const char* name) {
   memset(&r, 0, sizeof r);
   r.kind = REQ_RUN;
   r.mode = mode;
-  shelf_tag_ = static_cast<uint16_t>(shelf_tag_ % 0xFFFEu + 1);  // 1..0xFFFE, a new one each run
+  shelf_tag_ = shelf_next_tag(shelf_tag_);  // a new one each run
   r.tag = shelf_tag_;
   if (!post(r)) {
     if (logging) run_log_.close_run();

@@ -98,6 +98,9 @@ class Executor {
   void attach_shelf(const SegmentShelf* shelf) { shelf_ = shelf; }
   // loop(): what the cycle last sampled, for the shelf (tag 0: no smooth run).
   ShelfRequest shelf_request() const;
+  // This run's segment entries that took a prepared segment / worked theirs out in the cycle.
+  uint32_t segments_shelved() const { return cursor_.shelved; }
+  uint32_t segments_worked() const { return cursor_.worked; }
   // Hold where the arm is, from the next cycle on (no effect when not running).
   void stop(uint32_t now_us);
   // One control cycle: bounded time, no I/O, no allocation. sample may be 0;

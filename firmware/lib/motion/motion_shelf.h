@@ -30,6 +30,9 @@ struct ShelfRequest {
   uint32_t t_us;     // trajectory time of the last sample (0 before the first)
 };
 
+// The tag after t for the next run: 1..0xFFFE, never 0 (no shelf) nor 0xFFFF.
+inline uint16_t shelf_next_tag(uint16_t t) { return static_cast<uint16_t>(t % 0xFFFEu + 1); }
+
 class SegmentShelf {
  public:
   SegmentShelf();
