@@ -285,7 +285,12 @@ def dense_trajectory(n=1000, step_ms=20, name="UP1000"):
 
 
 def ptrj_bytes(traj):
-    return trj.write_ptrj(traj, comments=["benchmark trajectory, tools/bench.py"]).encode()
+    """The file with its torque check's line (perseus.dynamics.torque, as perseus gen writes it):
+    the firmware runs a smooth trajectory only with one (torque_check = require)."""
+    from perseus.dynamics import torque
+    report = torque.torque_check(traj)
+    return trj.write_ptrj(traj, comments=["benchmark trajectory, tools/bench.py",
+                                          torque.torque_comment(report, traj)]).encode()
 
 
 # --- the rig ---------------------------------------------------------------------
