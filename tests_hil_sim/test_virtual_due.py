@@ -10,16 +10,12 @@ import struct
 
 import pytest
 
-import due_build
+import due_image
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-try:
-    due_build.locate()
-except due_build.SourcesMissing:
-    pytest.skip("Arduino SAM core 1.6.12 / WiFi 1.2.7 / SD 1.3.0 sources absent (ARDUINO_SAM_DIR etc.): "
-                "no Due image for the virtual Due", allow_module_level=True)
+due_image.require_sources()
 
 from virtual_due import cortex, sdcard  # noqa: E402
 from virtual_due.machine import VirtualDue  # noqa: E402
@@ -36,9 +32,7 @@ def ready(d):
 
 
 def elf():
-    out = os.path.join(ROOT, "build/due")
-    assert due_build.main(["--out", out]) == 0
-    return os.path.join(out, "perseus-due.elf")
+    return due_image.elf()
 
 
 @pytest.fixture(scope="module")

@@ -14,13 +14,9 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-import due_build  # noqa: E402
+import due_image
 
-try:
-    due_build.locate()
-except due_build.SourcesMissing:
-    pytest.skip("Arduino SAM core 1.6.12 / WiFi 1.2.7 / SD 1.3.0 sources absent (ARDUINO_SAM_DIR etc.): "
-                "no Due image for the virtual Due", allow_module_level=True)
+due_image.require_sources()
 
 from virtual_due import budget  # noqa: E402
 
@@ -29,9 +25,7 @@ STEADY_FAST = "sync write + fast sync read -> sync write + fast sync read"
 
 @pytest.fixture(scope="module")
 def elf():
-    out = os.path.join(ROOT, "build/due")
-    assert due_build.main(["--out", out]) == 0
-    return os.path.join(out, "perseus-due.elf")
+    return due_image.elf()
 
 
 def _run(elf, tmp_path, name, bound):

@@ -11,16 +11,12 @@ import time
 
 import pytest
 
-import due_build
+import due_image
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-try:
-    due_build.locate()
-except due_build.SourcesMissing:
-    pytest.skip("Arduino SAM core 1.6.12 / WiFi 1.2.7 / SD 1.3.0 sources absent (ARDUINO_SAM_DIR etc.): "
-                "no Due image for the virtual Due", allow_module_level=True)
+due_image.require_sources()
 
 import loop_util as lu  # noqa: E402
 from xh430emu.simtime import SimChain  # noqa: E402
@@ -33,15 +29,14 @@ class Running(object):
     """The virtual Due in a thread, its simulated clock no faster than the wall clock."""
 
     def __init__(self, tmp_path):
-        out = os.path.join(ROOT, "build/due")
-        assert due_build.main(["--out", out]) == 0
+        elf = due_image.elf()
         self.key = secrets.token_bytes(32)
         card = str(tmp_path / "card.img")
         sdcard.make_image(card, {"PERSEUS.CFG": "control_hz = 100\nbus_baud = 1000000\nwifi_ssid = LabNet\n"
                                                 "wifi_password = virtual-due-net\nlink_key = %s\n" % self.key.hex()})
         self.chain = SimChain(start_s=1.0, ids=(1, 2, 3, 4), baud=1000000, positions=lu.push_start_positions())
         self.shield = wifi.WifiShield(0)
-        self.due = VirtualDue(os.path.join(out, "perseus-due.elf"), chain=self.chain, card=card, wifi=self.shield)
+        self.due = VirtualDue(elf, chain=self.chain, card=card, wifi=self.shield)
         self.stop = False
         self.error = None
         self.thread = threading.Thread(target=self._run, name="virtual-due", daemon=True)

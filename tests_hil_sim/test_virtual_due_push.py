@@ -12,16 +12,12 @@ import time
 
 import pytest
 
-import due_build
+import due_image
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
-try:
-    due_build.locate()
-except due_build.SourcesMissing:
-    pytest.skip("Arduino SAM core 1.6.12 / WiFi 1.2.7 / SD 1.3.0 sources absent (ARDUINO_SAM_DIR etc.): "
-                "no Due image for the virtual Due", allow_module_level=True)
+due_image.require_sources()
 
 from virtual_due import sdcard  # noqa: E402
 
@@ -33,8 +29,7 @@ DEV_ENV = dict(os.environ, PYTHONPATH=os.pathsep.join(
 
 
 def test_the_push_maneuver_runs_on_the_due_image_over_the_console(tmp_path):
-    out = os.path.join(ROOT, "build/due")
-    assert due_build.main(["--out", out]) == 0
+    elf = due_image.elf()
     traj = str(tmp_path / "push.ptj")
     subprocess.run([PY, os.path.join(ROOT, "host_tools/gen_traj.py"), "--preset", "push", "-o", traj],
                    check=True, capture_output=True, timeout=120)
@@ -42,7 +37,7 @@ def test_the_push_maneuver_runs_on_the_due_image_over_the_console(tmp_path):
     cfg.write_text("control_hz = 100\nbus_baud = 1000000\n")
     card = str(tmp_path / "card.img")
     vlog = open(str(tmp_path / "virtual_due.log"), "w+")
-    vd = subprocess.Popen([PY, os.path.join(ROOT, "tools/virtual_due/run.py"), os.path.join(out, "perseus-due.elf"),
+    vd = subprocess.Popen([PY, os.path.join(ROOT, "tools/virtual_due/run.py"), elf,
                            "--pty", "--card", card, "--new-card", str(cfg), "--chain",
                            "--seconds", "300", "--wall", "400"], stdout=vlog, stderr=subprocess.STDOUT,
                           env=DEV_ENV)

@@ -11,13 +11,9 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-import due_build  # noqa: E402
+import due_image
 
-try:
-    due_build.locate()
-except due_build.SourcesMissing:
-    pytest.skip("Arduino SAM core 1.6.12 / WiFi 1.2.7 / SD 1.3.0 sources absent (ARDUINO_SAM_DIR etc.): "
-                "no Due image for the virtual Due", allow_module_level=True)
+due_image.require_sources()
 
 from virtual_due import upload_check  # noqa: E402
 
@@ -25,9 +21,7 @@ VERDICT_S = 0.5   # simulated seconds from the last byte to the verdict
 
 
 def _elf():
-    out = os.path.join(ROOT, "build/due")
-    assert due_build.main(["--out", out]) == 0
-    return os.path.join(out, "perseus-due.elf")
+    return due_image.elf()
 
 
 def test_the_largest_upload_is_stored_within_half_a_second_of_its_last_byte(tmp_path):
