@@ -13,7 +13,7 @@ lasts --seconds.
 
 --card puts an SD card backed by IMAGE (FAT16/FAT32) in the slot; --new-card CFG first makes
 IMAGE (it must not exist) with CFG as its PERSEUS.CFG. --chain connects the XH430 chain emulator
-(ids 1-4, tests_hil_sim/emulator, in simulated time) to USART0. --realtime (the default with
+(ids 1-4, host_tools/xh430emu, in simulated time) to USART0. --realtime (the default with
 --pty) keeps the simulated clock from running ahead of the wall clock, so a host program on the
 pty sees the firmware's times.
 

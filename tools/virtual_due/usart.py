@@ -1,5 +1,5 @@
 """USART0 of the virtual Due in RS-485 mode with its PDC channel: the servo bus, connected to
-the Python XH430 chain emulator in simulated time (tests_hil_sim/emulator/simtime.py SimChain).
+the Python XH430 chain emulator in simulated time (host_tools/xh430emu/simtime.py SimChain).
 Runs in the virtual Due's process, from MMIO accesses and between slices.
 
 Transmit: once TCR > 0 with the PDC's transmitter enabled, the bytes at TPR go out back to back,
