@@ -61,8 +61,10 @@ def report(due, wall):
         lines.append("virtual-due: TC5 (control) after the bring-up: longest %.1f us (%d cycles)" % (
             due.isr_max_since[tc5] * 1e6 / 84e6, due.isr_max_since[tc5]))
     for kind, n, longest, at in due.kinds.table():
-        lines.append("virtual-due: control cycle %s: %d, longest %.1f us (%d cycles) at %.3f s" % (
-            kind, n, longest / 84.0, longest, at / 84e6))
+        fb = due.kinds.first_bytes.get(kind)
+        lines.append("virtual-due: control cycle %s: %d, longest %.1f us (%d cycles) at %.3f s%s" % (
+            kind, n, longest / 84.0, longest, at / 84e6,
+            ", first start bit %.1f us after the entry at the latest" % (fb / 84.0) if fb is not None else ""))
         prof = due.kinds.profiles.get(kind)
         if prof:
             top = sorted(prof.items(), key=lambda kv: -kv[1])[:10]
