@@ -100,5 +100,24 @@ TEST_F(AppTest, ShowClosesWithTheVerdict) {
   EXPECT_EQ("ok OLD: 1 lines torque=none", rig.command("show OLD").final_line);
 }
 
+// 20 ms waypoints at 100 Hz (two cycles a segment): loop() prepares every
+// segment ahead (motion_shelf.h), so no entry works its segment out in the
+// control cycle; the first run and the next (a new tag) alike.
+TEST_F(AppTest, ShortSegmentsAreWorkedOutInTheLoopNotInTheControlCycle) {
+  rig.config("torque_check = warn\n");
+  ASSERT_TRUE(rig.boot());
+  std::vector<std::vector<int> > rows;
+  for (int k = 0; k < 60; ++k) rows.push_back({20 * k, 2048 + 2 * k, 2048 - k, 2048, 1});
+  ASSERT_TRUE(starts(rig.put("SHORT", ptrj(rows, "1 2 3 4", false)), "ok stored"));
+  for (int run = 0; run < 2; ++run) {
+    SCOPED_TRACE(run);
+    Reply r = rig.command("run SHORT");
+    ASSERT_TRUE(starts(r.final_line, "ok run SHORT mode=smooth")) << r.final_line;
+    finish_run(rig);
+    EXPECT_EQ(0u, rig.app->segments_worked());
+    EXPECT_GT(rig.app->segments_shelved(), 40u);
+  }
+}
+
 }  // namespace
 }  // namespace apptest

@@ -596,3 +596,24 @@ TEST(Interp, LookAheadInTheLastSegmentReadsNothingPastTheEnd) {
   EXPECT_EQ(steps_past_end, 0u) << "look-ahead steps for a segment past the end";
   EXPECT_GT(in_last, 100u);
 }
+
+// The shelf's entry points refuse what is no trajectory to sample: one
+// waypoint, more than the firmware holds, a segment past the last waypoint.
+TEST(Interp, NoSegmentOfADegenerateTrajectory) {
+  traj_clear(&g_t);
+  traj_add(&g_t, 0, 2048, 2048, 2048, 1);
+  TrajSegment slot;
+  EXPECT_FALSE(traj_prepare_segment(g_t, 0, 1, &slot));
+  EXPECT_EQ(TRAJ_NO_KEY, slot.key.load());
+  EXPECT_EQ(TRAJ_NO_SEGMENT, traj_segment_at(g_t, 0));
+  traj_add(&g_t, 100, 2100, 2048, 2048, 1);
+  EXPECT_TRUE(traj_prepare_segment(g_t, 0, 1, &slot));
+  EXPECT_EQ(0, traj_segment_at(g_t, 0));
+  EXPECT_EQ(0, traj_segment_at(g_t, 99999));
+  EXPECT_EQ(TRAJ_NO_SEGMENT, traj_segment_at(g_t, 100000));
+  const uint16_t n = g_t.count;
+  g_t.count = PERSEUS_MAX_WAYPOINTS + 1;  // a count no file gives: nothing is read past the table
+  EXPECT_FALSE(traj_prepare_segment(g_t, 0, 1, &slot));
+  EXPECT_EQ(TRAJ_NO_SEGMENT, traj_segment_at(g_t, 0));
+  g_t.count = n;
+}

@@ -59,6 +59,10 @@ class App : public hostlink::CommandHandler, public hostlink::UploadSink {
   void override_bus_baud(uint32_t baud) { baud_override_ = baud; }
 
   uint32_t control_period_us() const { return period_us_; }
+  // The last run's segment entries that took a segment loop() prepared / that
+  // worked theirs out in the control cycle (motion_shelf.h); read between runs.
+  uint32_t segments_shelved() const { return executor_.segments_shelved(); }
+  uint32_t segments_worked() const { return executor_.segments_worked(); }
   const Settings& settings() const { return settings_; }
   // For the native board's exit status and the tests.
   bool chain_online() const;
