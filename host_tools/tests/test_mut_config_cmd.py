@@ -31,3 +31,24 @@ def test_the_devices_verdict_is_printed_line_by_line(tmp_path, capsys):
     assert len(dev["reports"]) >= 2
     assert out[1:1 + len(dev["reports"])] == ["  " + r["text"] for r in dev["reports"]]
     assert out[-1] == "%s: REFUSED: 1 entry the device refuses (each keeps its default)" % cfg
+
+
+def test_without_the_device_tool_the_hosts_problems_are_printed(tmp_path, capsys):
+    cfg = tmp_path / "PERSEUS.CFG"
+    cfg.write_text("control_hz = 7\n")
+    rc = config_cmd.check(argparse.Namespace(file=str(cfg), build=str(tmp_path / "no-build")))
+    out = capsys.readouterr().out.splitlines()
+    assert rc == 1
+    assert out[0].startswith("note: ") and "is not built" in out[0]
+    assert out[1] == "%s: %s" % (cfg, config.parse("control_hz = 7\n").errors[0])
+    assert "control_hz" in out[1] and out[-1].startswith("%s: REFUSED: 1 entry" % cfg)
+
+
+def test_new_writes_the_key_file_readable_by_the_user_only(tmp_path, capsys):
+    out = tmp_path / "PERSEUS.CFG"
+    a = argparse.Namespace(output=str(out), key_file=None, force=False, ssid="lab", password="12345678")
+    assert config_cmd.new(a) == 0
+    key_file = tmp_path / "PERSEUS.key"
+    assert os.stat(str(key_file)).st_mode & 0o777 == 0o600
+    assert os.stat(str(out)).st_mode & 0o777 == 0o600
+    assert len(key_file.read_text().strip()) == 64
