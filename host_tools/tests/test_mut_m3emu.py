@@ -220,3 +220,60 @@ def test_the_swing_starts_and_ends_at_rest_where_the_fake_arm_rests():
     assert rows[0][1:] == ["2048", "2048", "2048", "1"] and rows[-1][1:] == ["2048", "2048", "2048", "1"]
     mid = [int(v) for v in rows[20][1:]]       # 2 s in, full swing: R2 and the gripper away from rest
     assert mid[2] < 2048 - 50 and mid[3] > 1 + 50
+
+
+def test_the_buffer_model_adds_wait_states_to_each_code_and_each_data_miss():
+    d = {"lo": 100, "sim": 100, "hi": 100, "taken": 0, "code_miss": 1, "data_miss": 1, "flash_reads": 0}
+    lo, sim, hi = m3emu.cycle_bounds(d)
+    assert (lo, sim, hi) == (100, 100 + 2 * m3emu.FWS, 100)
+    d.update(code_miss=3, data_miss=0)
+    assert m3emu.cycle_bounds(d)[1] == 100 + 3 * m3emu.FWS
+
+
+def test_goal_moves_are_counted_from_the_call_before_the_first_cycle():
+    # two warm-up calls before the window: the moves are those after the second (goals 7),
+    # not after the window's own first cycle
+    calls = [m3emu.Call("setup", 0, "", 1000, 1000, 1000, 1000, 0, 0, 300, 0, goals=0),
+             m3emu.Call("loop", 0, "warm-up", 500, 500, 600, 700, 5, 1, 800, 0, goals=7)]
+    for k in range(4):
+        calls.append(m3emu.Call("cycle", k, "smooth", 3000, 4200, 5040, 6000, 120, 30, 512, 0, goals=9 + k))
+    calls.append(m3emu.Call("loop", 1, "smooth", 500, 500, 600, 700, 5, 1, 800, 0, goals=13))
+    c = m3emu.cycle_figures(_FakeBench(calls, {"sync_writes": 4, "sync_reads": 0, "fast_sync_reads": 4}))
+    assert c["goal_changes"] == 13 - 7
+
+
+def test_the_worst_cycles_share_of_the_period_keeps_its_decimal():
+    calls = [m3emu.Call("cycle", 0, "smooth", 3000, 4200, 6300, 8820, 120, 30, 512, 0, goals=1)]
+    c = m3emu.cycle_figures(_FakeBench(calls, {"sync_writes": 1, "sync_reads": 0, "fast_sync_reads": 1}))
+    line = [l for l in m3emu.report_lines(c, []) if "worst share" in l][0]
+    # 4200 / 6300 / 8820 cycles of the 84 000 of a 1 kHz period
+    assert line.endswith("worst share of 84 MHz at 1 kHz 5.0 / 7.5 / 10.5 %% (budget %d cycles)" % m3emu.CYCLE_BUDGET)
+
+
+def test_the_swing_moves_r2_only_below_its_rest_and_the_gripper_only_above():
+    text = m3emu.swing_ptrj(41, 100, "SW").decode()
+    rows = [[int(v) for v in line.split()] for line in text.splitlines() if line[:1].isdigit()]
+    r2, grip = [r[3] for r in rows], [r[4] for r in rows]
+    assert all(1848 <= v <= 2048 for v in r2) and all(1 <= v <= 201 for v in grip)
+    # 2 s in, the full swing: R2 half a period of its slow swing away (200 counts), the gripper a third (150)
+    assert (r2[20], grip[20]) == (1848, 151)
+
+
+def test_instructions_outside_the_flash_are_left_out_of_the_cost_tables(tmp_path):
+    class _Img(object):
+        code = {m3emu.FLASH_BASE: ("nop", "", 2),
+                m3emu.FLASH_BASE + m3emu.FLASH_SIZE: ("nop", "", 2),      # the first address past the flash
+                m3emu.FLASH_BASE - 2: ("nop", "", 2)}
+    c = m3emu.Counting(None, _Img(), m3emu.build_hook(str(tmp_path)), count=False)
+    t_len = c._tabs[0]
+    assert t_len[0] == 2 and sum(t_len) == 2
+
+
+def test_an_up_to_date_hook_is_not_compiled_again(tmp_path, monkeypatch):
+    so = m3emu.build_hook(str(tmp_path))
+    assert os.path.getmtime(so) >= os.path.getmtime(os.path.join(os.path.dirname(m3emu.__file__), "m3hook.c"))
+
+    def no_compiler(*args, **kwargs):
+        raise AssertionError("compiled again: %r" % (args,))
+    monkeypatch.setattr(m3emu.subprocess, "run", no_compiler)
+    assert m3emu.build_hook(str(tmp_path)) == so
