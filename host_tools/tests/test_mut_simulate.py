@@ -1,0 +1,41 @@
+"""The MuJoCo prediction's helpers (perseus.dynamics.simulate) on what `make
+mutants` found untested (docs/testing.md): the servo profile's acceleration
+limit when braking, the base's peaks taken over the actuation only, and a time
+step coarser than the coast's sampling."""
+import numpy as np
+import pytest
+
+from perseus import units
+from perseus.dynamics import simulate as sim
+
+
+def test_the_profile_changes_speed_by_at_most_amax_dt_per_step_either_way():
+    amax, dt = 20.0, 0.001
+    p = sim._Profile([0.0], vmax=5.0, amax=amax)
+    p.step(np.array([-1.0]), dt)                  # from rest toward a goal below: speeding up downward
+    assert p.v[0] == pytest.approx(-amax * dt)
+    p.v[:] = 2.0                                  # moving up, goal below: braking
+    p.step(np.array([-1.0]), dt)
+    assert p.v[0] == pytest.approx(2.0 - amax * dt)
+
+
+def test_the_bases_peaks_are_those_of_the_actuation_only():
+    t = np.arange(0.0, 3.0, 0.001)
+    v1 = np.zeros((len(t), 3))
+    v1[:, 2] = 0.01 * np.sin(2 * np.pi * t)      # a gentle turn in the actuation (0..1 s)
+    late = t > 1.5
+    v1[late, 2] += 0.5 * (t[late] - 1.5) ** 2     # a hard turn half a second after it ended
+    calm = sim.base_peaks(t, v1, 1.0)
+    assert calm["ang_acc_rad_s2"] < 0.01 * (2 * np.pi) ** 2 * 1.1
+    assert sim.base_peaks(t, v1, 3.0)["ang_acc_rad_s2"] > 0.9     # the late turn, when it is in
+
+
+def test_a_time_step_coarser_than_the_coast_sampling_still_coasts(tmp_path):
+    t = np.arange(0, 0.2, 0.001)
+    g = np.tile([units.JOINT_ZERO, units.JOINT_ZERO + 300, units.JOINT_ZERO, 2000], (len(t), 1)).astype(float)
+    dt = 3 * sim.COAST_SAMPLE_S                   # 30 ms: one (coast) step per recorded coast sample
+    r = sim.simulate(sim.Drive("smooth", t, g, float(t[-1])), "free", coast_s=0.3, timestep_s=dt)
+    coast = r.t[r.t > r.actuation_end_s + 1e-9]
+    assert r.t[-1] - r.actuation_end_s == pytest.approx(0.3, abs=1e-6)
+    steps = np.diff(np.concatenate([[r.actuation_end_s], coast]))
+    assert len(coast) >= 2 and steps == pytest.approx(steps[0]) and steps[0] > sim.COAST_SAMPLE_S
