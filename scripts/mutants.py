@@ -5,6 +5,7 @@ machine, not on the Due; not part of `make test` (too slow).
 
     scripts/mutants.py [--lib DIR ...] [--base COMMIT] [--seed S] [-n N]
                        [--timeout-factor F] [--out build/mutants] [--list]
+    scripts/mutants.py --rejudge OLD/report.json [--out DIR] [--list]
 
 Mutants are made by maintained tools: PyPI's universalmutator (`mutate`,
 regular-expression rules for C and C++) for firmware/lib/**/*.cpp and
@@ -34,6 +35,13 @@ otherwise, unless tests_native/mutants_equivalent.txt names it: `path[:line] |
 mutated line, stripped | why it changes no behaviour`, kept by hand. The
 score is (killed + timeout) / (killed + timeout + survived) per library.
 The report (OUT/report.md, OUT/report.json) lists every survivor with its diff.
+
+--rejudge judges again only the survivors of an earlier report.json, each
+mutated line found again in today's tree (at its line, or the nearest line
+of the same text when the file moved; a line no longer there counts as
+survived): the score of that earlier sample with today's tests and kept
+list, (killed + timeout before + killed + timeout now) / (judged before -
+equivalent now), written to OUT/rejudge.md and OUT/rejudge.json.
 """
 import argparse
 import difflib
@@ -471,18 +479,22 @@ class PyRunner(object):
 
     def run_one(self, m):
         dst = os.path.join(self.src, m.path)
-        code, out = run([tool("cosmic-ray"), "apply", dst, m.op, str(m.occurrence)], timeout=120, cwd=self.src)
-        if code != 0:
-            return "invalid", "cosmic-ray apply failed: " + out.strip()[-200:]
-        with open(dst) as f:
-            new = f.readlines()
-        with open(os.path.join(TOP, m.path)) as f:
-            orig = f.readlines()
-        line, before, after = first_change(orig, new)
-        if line is not None:
-            m.line, m.before, m.after = line, before, after
+        if m.text is not None:           # a mutant given as its text (--rejudge)
+            with open(dst, "w") as f:
+                f.write(m.text)
         else:
-            return "equivalent", "the operator changed no source text"
+            code, out = run([tool("cosmic-ray"), "apply", dst, m.op, str(m.occurrence)], timeout=120, cwd=self.src)
+            if code != 0:
+                return "invalid", "cosmic-ray apply failed: " + out.strip()[-200:]
+            with open(dst) as f:
+                new = f.readlines()
+            with open(os.path.join(TOP, m.path)) as f:
+                orig = f.readlines()
+            line, before, after = first_change(orig, new)
+            if line is not None:
+                m.line, m.before, m.after = line, before, after
+            else:
+                return "equivalent", "the operator changed no source text"
         tests = self.targets[m.path]
         if not tests:
             return "survived", "no test imports it"
@@ -545,6 +557,142 @@ def report(out, args, by_lib, started, command):
         json.dump(data, f, indent=1)
 
 
+# --- judging an earlier report's survivors again ---------------------------------------------
+
+def relocate(orig, line, before):
+    """Index in orig (lines) where the text `before` starts: at line (1-based) if it is there,
+    else the nearest place it is; None if it is no longer in the file."""
+    k = max(1, before.count("\n"))
+    at = [i for i in range(len(orig) - k + 1) if "".join(orig[i:i + k]) == before]
+    return min(at, key=lambda i: abs(i + 1 - line)) if at else None
+
+
+def rejudge_mutants(report_path):
+    """{lib: (the earlier figures, [Mutant of each survivor, .text = today's file mutated; None if gone])}."""
+    try:
+        with open(report_path) as f:
+            data = json.load(f)
+        libs = data["libraries"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        fail("--rejudge %s: not a report.json of scripts/mutants.py (%s)" % (report_path, e))
+    out = {}
+    for lib, d in sorted(libs.items()):
+        ms = []
+        for r in d["mutants_list"]:
+            if r["status"] != "survived":
+                continue
+            m = Mutant(r["path"], r["key"], r["line"], r["before"], r["after"])
+            full = os.path.join(TOP, r["path"])
+            orig = open(full).readlines() if os.path.exists(full) else []
+            i = relocate(orig, r["line"], r["before"]) if r["before"] != "\n" else None
+            if i is not None:
+                k = max(1, r["before"].count("\n"))
+                after = "" if r["after"] == "(line removed)\n" else r["after"]
+                m.line, m.text = i + 1, "".join(orig[:i]) + after + "".join(orig[i + k:])
+            ms.append(m)
+        out[lib] = (d, ms)
+    return data, out
+
+
+def rejudge_score(before, ms):
+    """The earlier sample's score with today's verdicts of its survivors."""
+    killed = sum(1 for m in ms if m.status in ("killed", "timeout"))
+    dropped = sum(1 for m in ms if m.status in ("equivalent", "invalid"))
+    detected = before["killed"] + before["timeout"] + killed
+    judged = before["killed"] + before["timeout"] + before["survived"] - dropped
+    return {"detected_before": before["killed"] + before["timeout"], "judged_before":
+            before["killed"] + before["timeout"] + before["survived"], "killed_now": killed,
+            "equivalent_now": dropped, "survived_now": sum(1 for m in ms if m.status == "survived"),
+            "gone": sum(1 for m in ms if m.text is None), "detected": detected, "judged": judged,
+            "score": detected / float(judged) if judged else None}
+
+
+def rejudge_report(out, report_path, old, by_lib, started, command):
+    lines = ["# Mutation testing: survivors judged again", "",
+             "`%s`, %s, %.0f s: the survivors of `%s` (`%s`) with today's tests and kept list." % (
+                 command, time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), time.monotonic() - started,
+                 report_path, old.get("command", "?")), "",
+             "| library | judged before | killed + timeout before | survivors | killed now | equivalent now "
+             "| still survived | score before | score now |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    data = {"command": command, "rejudged": report_path, "earlier_command": old.get("command"), "libraries": {}}
+    for lib, (before, ms) in by_lib.items():
+        sc = rejudge_score(before, ms)
+        lines.append("| %s | %d | %d | %d | %d | %d | %d | %s | %s |" % (
+            lib, sc["judged_before"], sc["detected_before"], len(ms), sc["killed_now"], sc["equivalent_now"],
+            sc["survived_now"], "-" if before.get("score") is None else "%.1f %%" % (100 * before["score"]),
+            "-" if sc["score"] is None else "%.1f %%" % (100 * sc["score"])))
+        data["libraries"][lib] = dict(sc, mutants_list=[{
+            "key": m.key, "path": m.path, "line": m.line, "status": m.status, "detail": m.detail,
+            "before": m.before, "after": m.after, "seconds": round(m.seconds, 2)} for m in ms])
+    lines += ["", "score now: (killed + timeout before + killed + timeout now) / (judged before - equivalent "
+              "now); equivalent now: named by tests_native/mutants_equivalent.txt (or no longer compiles); a "
+              "mutated line no longer in the tree counts as survived", ""]
+    for lib, (before, ms) in by_lib.items():
+        lines += ["## %s" % lib, ""]
+        for m in ms:
+            lines.append("- `%s:%d` %s: %s" % (m.path, m.line, m.status, m.detail))
+        lines.append("")
+        surv = [m for m in ms if m.status == "survived"]
+        if surv:
+            lines += ["### Still surviving", ""]
+            for m in surv:
+                lines += ["`%s` (%s)" % (m.key, m.detail), "", "```diff", m.diff(), "```", ""]
+    with open(os.path.join(out, "rejudge.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    with open(os.path.join(out, "rejudge.json"), "w") as f:
+        json.dump(data, f, indent=1)
+
+
+def rejudge(args, command):
+    started = time.monotonic()
+    old, by_lib = rejudge_mutants(args.rejudge)
+    if args.list:
+        for lib, (_, ms) in by_lib.items():
+            for m in ms:
+                print("%s:%d %s -> %s%s" % (m.path, m.line, m.before.strip()[:80], m.after.strip()[:80],
+                                            "" if m.text is not None else " (gone)"))
+        return 0
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+    equiv = read_equivalents()
+    src = prepare_copy(out)
+    runners = {}
+    every = [m for _, ms in by_lib.values() for m in ms if m.text is not None]
+    for kind, ext in (("cpp", ".cpp"), ("py", ".py")):
+        files = sorted(set(m.path for m in every if m.path.endswith(ext)))
+        if files:
+            runners[kind] = (CppRunner(out, src, args.timeout_factor, args.jobs) if kind == "cpp"
+                             else PyRunner(out, src, args.timeout_factor))
+            runners[kind].setup(files)
+    for lib, (_, ms) in by_lib.items():
+        for n, m in enumerate(ms, 1):
+            t0 = time.monotonic()
+            if m.text is None:
+                m.status, m.detail = "survived", "the mutated line is no longer in the tree"
+            else:
+                r = runners["cpp" if m.path.endswith(".cpp") else "py"]
+                try:
+                    m.status, m.detail = r.run_one(m)
+                finally:
+                    r.restore(m.path)
+                reason = equivalent_reason(equiv, m)
+                if m.status == "survived" and reason:
+                    m.status, m.detail = "equivalent", "kept list: " + reason
+            m.seconds = time.monotonic() - t0
+            log("[%d/%d %s] %s %s:%d %s (%.0f s)" % (n, len(ms), lib, m.status, m.path, m.line, m.detail[:90],
+                                                    m.seconds))
+    rejudge_report(out, args.rejudge, old, by_lib, started, command)
+    for lib, (before, ms) in by_lib.items():
+        sc = rejudge_score(before, ms)
+        log("%s: %d survivors judged again: %d killed, %d equivalent, %d still survive; score %s (was %s)" % (
+            lib, len(ms), sc["killed_now"], sc["equivalent_now"], sc["survived_now"],
+            "-" if sc["score"] is None else "%.1f %%" % (100 * sc["score"]),
+            "-" if before.get("score") is None else "%.1f %%" % (100 * before["score"])))
+    log("report: %s" % os.path.join(out, "rejudge.md"))
+    return 0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="mutants.py", description="mutation testing of firmware/lib and host_tools/perseus")
     ap.add_argument("--lib", action="append", help="a folder under firmware/lib or host_tools/perseus (repeatable; "
@@ -558,9 +706,13 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2, help="ninja -j for relinking (default 2)")
     ap.add_argument("--out", default=os.path.join(TOP, "build", "mutants"))
     ap.add_argument("--list", action="store_true", help="print the sampled mutants and stop")
+    ap.add_argument("--rejudge", metavar="REPORT_JSON", help="judge again only the survivors of this earlier "
+                                                             "report.json (OUT/rejudge.md; --lib, --base, --seed, -n unused)")
     args = ap.parse_args(argv)
     if args.n < 0 or args.timeout_factor <= 0:
         ap.error("-n must be 0 or more and --timeout-factor above 0")
+    if args.rejudge:
+        return rejudge(args, "scripts/mutants.py " + " ".join(argv if argv is not None else sys.argv[1:]))
     libs = [l.rstrip("/") for l in (args.lib or LIBS)]
     files = source_files(libs)
     lines = changed_lines(args.base, files) if args.base else None

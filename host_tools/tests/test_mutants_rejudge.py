@@ -1,0 +1,70 @@
+"""scripts/mutants.py --rejudge: the survivors of an earlier report judged
+again on today's tree (docs/testing.md): each mutated line found again where
+the file moved it, a line no longer there counted as survived, and the earlier
+sample's score recomputed from the new verdicts."""
+import importlib.util
+import json
+import os
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+_spec = importlib.util.spec_from_file_location("mutants_script", os.path.join(ROOT, "scripts", "mutants.py"))
+mutants = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(mutants)
+
+
+def test_a_mutated_line_is_found_at_its_line_or_the_nearest_copy_of_it():
+    orig = ["a\n", "x = 1\n", "b\n", "c\n", "x = 1\n", "d\n"]
+    assert mutants.relocate(orig, 2, "x = 1\n") == 1           # still at line 2
+    assert mutants.relocate(orig, 4, "x = 1\n") == 4           # moved: the nearer copy (line 5)
+    assert mutants.relocate(orig, 3, "b\nc\n") == 2           # a two-line original
+    assert mutants.relocate(orig, 2, "x = 2\n") is None        # no longer in the file
+
+
+def _report(tmp_path, rows, counts):
+    path = tmp_path / "old" / "report.json"
+    path.parent.mkdir()
+    path.write_text(json.dumps({"command": "scripts/mutants.py --seed 1", "libraries": {
+        "host_tools/perseus": dict(counts, mutants_list=rows)}}))
+    return str(path)
+
+
+def test_only_the_survivors_come_back_as_todays_file_mutated(tmp_path, monkeypatch):
+    tree = tmp_path / "tree"
+    (tree / "pkg").mkdir(parents=True)
+    (tree / "pkg" / "m.py").write_text("import math\n\n\nLIMIT = 10 / 3\nOTHER = 1\n")   # LIMIT moved down two lines
+    monkeypatch.setattr(mutants, "TOP", str(tree))
+    rows = [{"key": "pkg/m.py#div#0", "path": "pkg/m.py", "line": 2, "status": "survived",
+             "before": "LIMIT = 10 / 3\n", "after": "LIMIT = 10 // 3\n"},
+            {"key": "pkg/m.py#num#1", "path": "pkg/m.py", "line": 3, "status": "survived",
+             "before": "GONE = 2\n", "after": "GONE = 3\n"},
+            {"key": "pkg/m.py#num#2", "path": "pkg/m.py", "line": 5, "status": "killed",
+             "before": "OTHER = 1\n", "after": "OTHER = 2\n"}]
+    old, by_lib = mutants.rejudge_mutants(_report(tmp_path, rows, {"killed": 1, "timeout": 0, "survived": 2}))
+    before, ms = by_lib["host_tools/perseus"]
+    assert old["command"] == "scripts/mutants.py --seed 1" and before["survived"] == 2
+    assert [m.key for m in ms] == ["pkg/m.py#div#0", "pkg/m.py#num#1"]
+    assert ms[0].line == 4 and ms[0].text == "import math\n\n\nLIMIT = 10 // 3\nOTHER = 1\n"
+    assert ms[1].text is None                                   # gone: judged as survived
+
+
+def test_the_score_is_the_earlier_samples_with_the_new_verdicts():
+    ms = []
+    for status, n in (("killed", 28), ("timeout", 2), ("equivalent", 8), ("survived", 2)):
+        for _ in range(n):
+            m = mutants.Mutant("p.py", "k", 1, "a\n", "b\n", text="b\n")
+            m.status = status
+            ms.append(m)
+    sc = mutants.rejudge_score({"killed": 109, "timeout": 1, "survived": 40}, ms)
+    assert (sc["detected"], sc["judged"]) == (109 + 1 + 30, 150 - 8)
+    assert sc["score"] == pytest.approx(140 / 142.0)
+    assert (sc["killed_now"], sc["equivalent_now"], sc["survived_now"]) == (30, 8, 2)
+
+
+def test_a_file_that_is_not_a_report_is_refused_by_name(tmp_path, capsys):
+    bad = tmp_path / "report.json"
+    bad.write_text("{\"seed\": 1}")
+    with pytest.raises(SystemExit):
+        mutants.rejudge_mutants(str(bad))
+    assert "--rejudge %s: not a report.json of scripts/mutants.py" % bad in capsys.readouterr().err
