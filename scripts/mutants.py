@@ -456,8 +456,9 @@ class PyRunner(object):
         return out
 
     def pytest(self, tests, timeout):
-        return run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider"] + tests, timeout=timeout,
-                   cwd=self.src, env=self.env)
+        # -rfE: the summary names the failing test (pytest.ini's -rs alone would not)
+        return run([sys.executable, "-m", "pytest", "-x", "-q", "-rfE", "-p", "no:cacheprovider"] + tests,
+                   timeout=timeout, cwd=self.src, env=self.env)
 
     def setup(self, files):
         self.targets = {f: self.tests_for(f) for f in files}
