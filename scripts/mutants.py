@@ -172,7 +172,8 @@ def prepare_copy(out):
     for name in ("firmware", "host_tools"):
         sync_tree(os.path.join(TOP, name), os.path.join(src, name))
     for name in ("CMakeLists.txt", "Makefile", "README.md", "platformio.ini", "tests_native", "tests_hil_sim",
-                 "scripts", "pytest.ini", "requirements.txt", "docs"):
+                 "scripts", "pytest.ini", "requirements.txt", "docs", "tools", "pyproject.toml", ".gitignore",
+                 ".ci"):
         link = os.path.join(src, name)
         if not os.path.lexists(link) and os.path.exists(os.path.join(TOP, name)):
             os.symlink(os.path.join(TOP, name), link)
@@ -184,7 +185,26 @@ def prepare_copy(out):
         if os.path.isdir(native) and not os.path.lexists(os.path.join(out, "build-link", "native")):
             os.symlink(native, os.path.join(out, "build-link", "native"))
         os.symlink(os.path.join(out, "build-link"), link)
+    git_view(out, src)
     return src
+
+
+def git_view(out, src):
+    """Tests that ask git what is tracked (git ls-files, describe) see this tree's
+    repository from the copy: a .git file naming its git directory, and a private
+    copy of the index (OUT/git-index, GIT_INDEX_FILE in the tests' environment), so
+    that nothing of the work tree's git state is written. None outside a checkout."""
+    code, gitdir = run(["git", "-C", TOP, "rev-parse", "--absolute-git-dir"], timeout=60)
+    code2, index = run(["git", "-C", TOP, "rev-parse", "--git-path", "index"], timeout=60)
+    if code != 0 or code2 != 0:
+        return None
+    index = os.path.join(TOP, index.strip())
+    with open(os.path.join(src, ".git"), "w") as f:
+        f.write("gitdir: %s\n" % gitdir.strip())
+    mine = os.path.join(out, "git-index")
+    if os.path.exists(index):
+        shutil.copyfile(index, mine)
+    return mine
 
 
 # --- making mutants -------------------------------------------------------------------------
@@ -433,7 +453,7 @@ class PyRunner(object):
     def __init__(self, out, src, factor):
         self.out, self.src, self.factor = out, src, factor
         self.base_time = {}
-        self.env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+        self.env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", GIT_INDEX_FILE=os.path.join(out, "git-index"))
 
     def tests_for(self, path):
         """host_tools/tests files that import the module (perseus.X or from perseus(.pkg) import X),
