@@ -35,3 +35,12 @@ def test_the_centre_of_mass_moves_by_the_mass_weighted_mean_of_the_bodies():
     assert total["com_dy_m"] == pytest.approx(-0.02 * 3.0 * 30 / 40, abs=1e-9)
     assert [r["name"] for r in rows] == ["actuation", "coast"]
     assert rows[0]["com_dx_m"] == pytest.approx(0.05 * 1.0 * 10 / 40, abs=1e-9)
+
+
+def test_a_capture_ending_with_the_actuation_has_no_coast_row():
+    t = np.arange(0, 4, 0.01)
+    v1 = Body("V1", t, 0.05 * t, np.zeros_like(t), np.zeros_like(t))
+    rows, total = measure.measured_rows(v1, None, 0.5, 1.0, 1.5, 10.0, 30.0)
+    assert [r["name"] for r in rows] == ["actuation"] and total["dt_s"] == 1.0
+    rows, _ = measure.measured_rows(v1, None, 0.5, 1.0, 1.6, 10.0, 30.0)
+    assert [r["name"] for r in rows] == ["actuation", "coast"] and rows[1]["dt_s"] == pytest.approx(0.1)
