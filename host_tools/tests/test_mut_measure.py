@@ -44,3 +44,11 @@ def test_a_capture_ending_with_the_actuation_has_no_coast_row():
     assert [r["name"] for r in rows] == ["actuation"] and total["dt_s"] == 1.0
     rows, _ = measure.measured_rows(v1, None, 0.5, 1.0, 1.6, 10.0, 30.0)
     assert [r["name"] for r in rows] == ["actuation", "coast"] and rows[1]["dt_s"] == pytest.approx(0.1)
+
+
+def test_a_value_just_past_the_last_frame_is_the_last_frames():
+    t = np.arange(0, 3, 0.01)
+    x = 0.1 * t
+    x[t > 2.0] = np.nan                                 # lost after 2.0 s, for under MAX_LOST_S
+    b = Body("V1", t, x, np.zeros_like(t), np.zeros_like(t))
+    assert measure.value_at(b, 2.3)[0] == pytest.approx(0.1 * t[x == x][-1], abs=1e-12)

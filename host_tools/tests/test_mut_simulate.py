@@ -39,3 +39,13 @@ def test_a_time_step_coarser_than_the_coast_sampling_still_coasts(tmp_path):
     assert r.t[-1] - r.actuation_end_s == pytest.approx(0.3, abs=1e-6)
     steps = np.diff(np.concatenate([[r.actuation_end_s], coast]))
     assert len(coast) >= 2 and steps == pytest.approx(steps[0]) and steps[0] > sim.COAST_SAMPLE_S
+
+
+def test_the_wall_time_is_the_simulations_own():
+    import time
+    t = np.arange(0, 0.05, 0.001)
+    g = np.tile([units.JOINT_ZERO, units.JOINT_ZERO, units.JOINT_ZERO, 2000], (len(t), 1)).astype(float)
+    t0 = time.perf_counter()
+    r = sim.simulate(sim.Drive("smooth", t, g, float(t[-1])), "free", coast_s=0.05)
+    outside = time.perf_counter() - t0
+    assert 0.5 * outside <= r.wall_s <= outside
