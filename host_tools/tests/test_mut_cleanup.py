@@ -21,3 +21,12 @@ def test_a_frame_turned_half_round_continues_the_yaw_and_is_said_flipped():
     assert ok and flipped and yaw == pytest.approx(0.304, abs=1e-9)
     ok, yaw, flipped = cleanup._fits(tr, 0.02, (0.0, 0.0), 0.30 - math.pi - 0.004)
     assert ok and flipped and yaw == pytest.approx(0.296, abs=1e-9)
+
+
+def test_a_track_predicts_a_frame_from_its_velocity():
+    tr = cleanup._Track()
+    tr.add(0.00, (0.000, 0.0), 0.30)
+    tr.add(0.01, (0.001, 0.0), 0.31)                 # 0.1 m/s along x, 1 rad/s
+    p, yaw, dt = tr.predict(0.03)
+    assert dt == pytest.approx(0.02)
+    assert p == pytest.approx([0.003, 0.0]) and yaw == pytest.approx(0.33)

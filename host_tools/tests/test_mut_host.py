@@ -71,3 +71,23 @@ def test_the_urdf_turns_every_arm_joint_about_the_unit_minus_z_axis():
     for j in joints:
         want = [0.0, 1.0, 0.0] if j.get("name") == "GRIP" else [0.0, 0.0, -1.0]
         assert [float(v) for v in j.find("axis").get("xyz").split()] == want
+
+
+def test_run_says_what_the_arm_answered_and_how_the_run_ended(monkeypatch, capsys):
+    import contextlib
+    import types
+    import push_traj
+    sent = []
+
+    class _Link(object):
+        def command(self, line, timeout=None):
+            sent.append(line)
+            return types.SimpleNamespace(text="started PUSH planned_ms=2000")
+
+    monkeypatch.setattr(arm, "connect", lambda a, need_key: contextlib.nullcontext(_Link()))
+    monkeypatch.setattr(push_traj, "follow_run", lambda link, name, timeout, quiet: (
+        "finished", {"cycles": "2000", "log": "-"}, None))
+    assert arm.run_main(["PUSH", "--host", "arm", "--key-file", "k"]) == 0
+    assert sent == ["run PUSH smooth"]
+    assert capsys.readouterr().out.splitlines() == ["arm: started PUSH planned_ms=2000",
+                                                    "arm: run finished: cycles=2000 log=-"]

@@ -277,3 +277,11 @@ def test_an_up_to_date_hook_is_not_compiled_again(tmp_path, monkeypatch):
         raise AssertionError("compiled again: %r" % (args,))
     monkeypatch.setattr(m3emu.subprocess, "run", no_compiler)
     assert m3emu.build_hook(str(tmp_path)) == so
+
+
+def test_an_emulation_that_ends_before_its_driver_is_an_error_with_the_console():
+    b = m3emu.Bench(m3emu.build())
+    b.mu.emu_start = lambda begin, until: None        # returns at once: the driver never said stop
+    with pytest.raises(m3emu.M3Error) as e:
+        b.run(lambda bench: True)
+    assert str(e.value) == "emulation ended before the driver was done; console:\n" + b.out_text[-2000:]
