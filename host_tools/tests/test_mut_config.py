@@ -42,3 +42,13 @@ def test_the_legacy_interval_keeps_1024_waypoints_within_the_hour():
     assert _errors("legacy_interval_ms = %d\n" % longest) == []
     assert _errors("legacy_interval_ms = %d\n" % (longest + 1)) == [
         "%d is out of range (expected 1..%d)" % (longest + 1, longest)]
+
+
+def test_the_bus_takes_the_xh430_rates_the_due_can_drive():
+    # the XH430's Baud Rate register: 9600 .. 4.5 M; the Due's USART stops at 3 M
+    for b in (9600, 57600, 115200, 1000000, 2000000, 3000000):
+        assert _errors("bus_baud = %d\n" % b) == []
+    assert _errors("bus_baud = 3000001\n") == [
+        "'3000001' is not a Dynamixel rate (expected 9600, 57600, 115200, 1000000, 2000000, 3000000)"]
+    assert _errors("bus_baud = 4500000\n") == [
+        "'4500000' is beyond the Due's USART (expected 9600, 57600, 115200, 1000000, 2000000, 3000000)"]

@@ -91,3 +91,11 @@ def test_run_says_what_the_arm_answered_and_how_the_run_ended(monkeypatch, capsy
     assert sent == ["run PUSH smooth"]
     assert capsys.readouterr().out.splitlines() == ["arm: started PUSH planned_ms=2000",
                                                     "arm: run finished: cycles=2000 log=-"]
+
+
+def test_stop_over_udp_prints_the_arms_answer(monkeypatch, capsys):
+    asked = []
+    monkeypatch.setattr(arm, "udp_stop", lambda host, port, timeout: asked.append((host, port)) or "ok stopped")
+    assert arm.stop_main(["--host", "arm.local:7000"]) == 0
+    assert asked == [("arm.local", 7000)]
+    assert capsys.readouterr().out == "arm: stopped (udp)\n"

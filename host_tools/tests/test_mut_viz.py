@@ -4,6 +4,7 @@ of a body's speed as a radian of a joint."""
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from perseus.dynamics import viz
 
@@ -20,3 +21,18 @@ def test_frames_weigh_a_2_cm_s_speed_change_as_a_radian_of_joint():
     first = sum(1 for i in idx if t[i] < 1.0)
     second = sum(1 for i in idx if t[i] > 1.0)
     assert abs(first - second) <= 3, (first, second)
+
+
+def test_the_rail_is_drawn_across_the_last_link_at_the_gripper():
+    from perseus.dynamics.params import load_params
+    p = load_params()
+    joints = np.array([[0.3, 0.2, 0.1]])
+    res = SimpleNamespace(scenario="rail", v1=np.zeros((1, 3)), joints=joints)
+    (seg,) = viz._static(res, p)
+    pts = viz.arm_points(p, res.v1[0], joints[0])
+    tip, d = pts[-1], pts[-1] - pts[-2]
+    along = seg[1] - seg[0]
+    assert np.dot(along, d) == pytest.approx(0.0, abs=1e-12)       # across the link
+    assert np.linalg.norm(along) == pytest.approx(0.6)
+    assert (seg[0] + seg[1]) / 2 == pytest.approx(tip)
+    assert viz._static(SimpleNamespace(scenario="free", v1=res.v1, joints=joints), p) == []
