@@ -49,3 +49,12 @@ def test_the_wall_time_is_the_simulations_own():
     r = sim.simulate(sim.Drive("smooth", t, g, float(t[-1])), "free", coast_s=0.05)
     outside = time.perf_counter() - t0
     assert 0.5 * outside <= r.wall_s <= outside
+
+
+def test_the_coast_holds_the_last_goal_of_a_smooth_drive():
+    t = np.arange(0, 0.1, 0.001)
+    g = np.tile([units.JOINT_ZERO, units.JOINT_ZERO, units.JOINT_ZERO, 2000], (len(t), 1)).astype(float)
+    g[-1, 0] += 40                                 # the last goal moves R0 by 40 counts
+    r = sim.simulate(sim.Drive("smooth", t, g, float(t[-1])), "free", coast_s=1.0)
+    r0_counts = units.JOINT_ZERO + r.joints[-1, 0] / sim.RAD_PER_COUNT
+    assert r0_counts == pytest.approx(g[-1, 0], abs=10)           # the goal before it is 40 counts off
