@@ -336,10 +336,13 @@ def read_equivalents():
         for n, line in enumerate(f, 1):
             if not line.strip() or line.lstrip().startswith("#"):
                 continue
-            parts = [p.strip() for p in line.rstrip("\n").split(" | ")]
-            if len(parts) != 3 or not parts[2]:
+            # the mutated line may hold ' | ' itself (Python's or): the path ends at the first, the reason
+            # starts after the last
+            path, _, rest = line.rstrip("\n").partition(" | ")
+            mutated, _, reason = rest.rpartition(" | ")
+            if not path.strip() or not mutated.strip() or not reason.strip():
                 fail("%s line %d: expected 'path | mutated line | reason', got %r" % (EQUIV_FILE, n, line.strip()))
-            out[(parts[0], parts[1])] = parts[2]
+            out[(path.strip(), mutated.strip())] = reason.strip()
     return out
 
 

@@ -68,3 +68,20 @@ def test_a_file_that_is_not_a_report_is_refused_by_name(tmp_path, capsys):
     with pytest.raises(SystemExit):
         mutants.rejudge_mutants(str(bad))
     assert "--rejudge %s: not a report.json of scripts/mutants.py" % bad in capsys.readouterr().err
+
+
+def test_a_kept_line_holding_a_bar_is_read_whole(tmp_path, monkeypatch):
+    kept = tmp_path / "kept.txt"
+    kept.write_text("# comment\n\np.py:3 | x = a | b | why: the or of two bools\np.cpp | y = 1; | one more byte\n")
+    monkeypatch.setattr(mutants, "EQUIV_FILE", str(kept))
+    assert mutants.read_equivalents() == {("p.py:3", "x = a | b"): "why: the or of two bools",
+                                          ("p.cpp", "y = 1;"): "one more byte"}
+    kept.write_text("p.py | no reason\n")
+    with pytest.raises(SystemExit):
+        mutants.read_equivalents()
+
+
+def test_the_projects_kept_list_reads():
+    kept = mutants.read_equivalents()
+    assert len(kept) >= 30 and all(reason for reason in kept.values())
+    assert ("host_tools/perseus/m3emu.py:680", "self.mu.emu_start(self.pc0 | 0, 0xFFFFFFFF)") in kept
