@@ -285,3 +285,14 @@ def test_an_emulation_that_ends_before_its_driver_is_an_error_with_the_console()
     with pytest.raises(m3emu.M3Error) as e:
         b.run(lambda bench: True)
     assert str(e.value) == "emulation ended before the driver was done; console:\n" + b.out_text[-2000:]
+
+
+def test_a_conditional_load_carries_its_architecture_condition_code():
+    # ARMv7-M's condition field (ARM ARM A7.3): what m3hook.c tests against the flags
+    codes = ["eq", "ne", "cs", "cc", "mi", "pl", "vs", "vc", "hi", "ls", "ge", "lt", "gt", "le"]
+    for value, cc in enumerate(codes):
+        d = m3emu.load_address(0x80000, "ldr" + cc, "r0, [r1, #4]")
+        assert d is not None and d[-1] == value, (cc, d)
+    assert m3emu.load_address(0x80000, "ldrhs", "r0, [r1, #4]")[-1] == 2
+    assert m3emu.load_address(0x80000, "ldrlo", "r0, [r1, #4]")[-1] == 3
+    assert m3emu.load_address(0x80000, "ldr", "r0, [r1, #4]")[-1] == 14      # always
