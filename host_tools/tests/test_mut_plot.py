@@ -63,3 +63,22 @@ def test_the_top_view_is_centred_on_the_arms_root_and_holds_the_arm(monkeypatch,
         x = ln.get_xdata()
         if ln.get_label() == "gripper tip path" or ln.get_marker() == "o":
             assert lo <= min(x) and max(x) <= hi
+
+
+def test_a_runs_plan_is_drawn_from_the_runs_start_to_its_end(monkeypatch, tmp_path):
+    from perseus import runlog, trajectory
+    text = ("# PERSEUS run log R00003: trajectory P, mode smooth\n"
+            "t_ms,cycle,phase,goal_r0,goal_r1,goal_r2,goal_grip,present_r0,present_r1,present_r2,present_grip,"
+            "health,sent\n0,0,1,0,0,0,0,2048,2048,2048,1,15,0\n"
+            + "".join("%d,%d,2,2048,2048,2048,1,2048,2048,2048,1,15,1\n" % (10 * k, k) for k in range(1, 20))
+            + "# end: 20 samples, 0 dropped, 0 write errors\n")
+    log = runlog.parse(text)
+    plan = trajectory.read(PTRJ)
+    drawn = {}
+    monkeypatch.setattr(plot, "plot_goal_present", lambda path, title, t, goal, present, overlay: drawn.update(
+        overlay=overlay))
+    plot.plot_run(log, str(tmp_path / "r.png"), plan)
+    t0 = plot.run_series(log)[3]
+    ts, counts = drawn["overlay"]
+    assert (ts[0], ts[-1]) == pytest.approx((t0, t0 + 1.25))
+    assert counts[0] == pytest.approx([2048, 2048, 2048, 1])
