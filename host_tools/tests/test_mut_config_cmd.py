@@ -52,3 +52,13 @@ def test_new_writes_the_key_file_readable_by_the_user_only(tmp_path, capsys):
     assert os.stat(str(key_file)).st_mode & 0o777 == 0o600
     assert os.stat(str(out)).st_mode & 0o777 == 0o600
     assert len(key_file.read_text().strip()) == 64
+
+
+def test_a_weak_key_is_a_warning_line_and_the_file_is_still_ok(tmp_path, capsys):
+    cfg = tmp_path / "PERSEUS.CFG"
+    cfg.write_text("link_key = %s\n" % ("12" * 32))              # the device takes it; only two digits
+    rc = config_cmd.check(argparse.Namespace(file=str(cfg), build=str(tmp_path / "no-build")))
+    out = capsys.readouterr().out.splitlines()
+    assert rc == 0
+    warning = config.parse(cfg.read_text()).warnings[0]
+    assert out[-2:] == ["warning: %s: %s" % (cfg, warning), "%s: ok (with warnings)" % cfg]

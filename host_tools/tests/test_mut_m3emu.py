@@ -243,11 +243,11 @@ def test_goal_moves_are_counted_from_the_call_before_the_first_cycle():
 
 
 def test_the_worst_cycles_share_of_the_period_keeps_its_decimal():
-    calls = [m3emu.Call("cycle", 0, "smooth", 3000, 4200, 6300, 8820, 120, 30, 512, 0, goals=1)]
+    calls = [m3emu.Call("cycle", 0, "smooth", 3000, 4452, 6300, 8820, 120, 30, 512, 0, goals=1)]
     c = m3emu.cycle_figures(_FakeBench(calls, {"sync_writes": 1, "sync_reads": 0, "fast_sync_reads": 1}))
     line = [l for l in m3emu.report_lines(c, []) if "worst share" in l][0]
-    # 4200 / 6300 / 8820 cycles of the 84 000 of a 1 kHz period
-    assert line.endswith("worst share of 84 MHz at 1 kHz 5.0 / 7.5 / 10.5 %% (budget %d cycles)" % m3emu.CYCLE_BUDGET)
+    # 4452 / 6300 / 8820 cycles of the 84 000 of a 1 kHz period
+    assert line.endswith("worst share of 84 MHz at 1 kHz 5.3 / 7.5 / 10.5 %% (budget %d cycles)" % m3emu.CYCLE_BUDGET)
 
 
 def test_the_swing_moves_r2_only_below_its_rest_and_the_gripper_only_above():

@@ -25,3 +25,9 @@ def test_an_unreadable_capture_is_an_error_saying_why(tmp_path):
     with pytest.raises(FileFormatError) as e:
         mocap.read_capture(str(tmp_path / "none.csv"))
     assert "cannot read capture: No such file or directory" in str(e.value) and "%s" not in str(e.value)
+
+
+def test_a_vicon_column_names_its_subject():
+    # Vicon's 'Subject:Segment': the body is the subject, with or without a segment
+    assert mocap._body_name("Global Angle FSS1:root") == "FSS1"
+    assert mocap._body_name(" FSS2 ") == "FSS2"
