@@ -296,3 +296,12 @@ def test_a_conditional_load_carries_its_architecture_condition_code():
     assert m3emu.load_address(0x80000, "ldrhs", "r0, [r1, #4]")[-1] == 2
     assert m3emu.load_address(0x80000, "ldrlo", "r0, [r1, #4]")[-1] == 3
     assert m3emu.load_address(0x80000, "ldr", "r0, [r1, #4]")[-1] == 14      # always
+
+
+def test_the_cost_tables_cover_the_whole_512_kb_flash_of_the_sam3x8e(tmp_path):
+    last = 0x00080000 + 512 * 1024 - 2                  # the SAM3X8E's flash: 0x80000, 512 KB (datasheet)
+
+    class _Img(object):
+        code = {last: ("nop", "", 2)}
+    c = m3emu.Counting(None, _Img(), m3emu.build_hook(str(tmp_path)), count=False)
+    assert c._tabs[0][(last - 0x00080000) >> 1] == 2
