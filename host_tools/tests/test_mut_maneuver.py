@@ -38,3 +38,10 @@ def test_a_pose_angle_beyond_180_degrees_is_refused_naming_joint_and_line():
     with pytest.raises(FileFormatError, match=r"R1 angle 200 deg: expected -180 < angle < 180") as e:
         man.parse_maneuver(BASE.replace("pose 1.0 30 -60 90", "pose 1.0 30 200 90"))
     assert e.value.line == 5
+
+
+def test_the_ids_line_takes_four_different_ids_and_refuses_a_repeat():
+    assert man.parse_maneuver("ids 5 6 7 8\n" + BASE).ids == (5, 6, 7, 8)
+    for bad in ("ids 5 6 6 8", "ids 5 6 7", "ids 5 6 7 253"):
+        with pytest.raises(FileFormatError, match="ids: expected 4 different IDs 0..252"):
+            man.parse_maneuver(bad + "\n" + BASE)
