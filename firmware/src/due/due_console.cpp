@@ -44,6 +44,8 @@ int DueConsole::take(int max) {
 
 void DueConsole::pump_from_loop() {
   loop_takes_ = loop_takes_ + 1;
+  // nothing waiting (the usual loop() pass): no need to hold the control interrupt off
+  if (Serial.available() <= 0) return;
   for (int taken = 0; taken < kPumpMax;) {
     // the queue and the UART's ring have one reader at a time: hold the control interrupt off
     const bool hold = isr_feeds_;
