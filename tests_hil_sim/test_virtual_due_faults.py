@@ -81,16 +81,21 @@ def _inject(chain, kind):
     return 3, "hardware_error"
 
 
+def _run_mid_way(vd):
+    port = vd.wait_ready()
+    link = Link.tcp("127.0.0.1", port, timeout=20)
+    link.authenticate(vd.key)
+    reply = link.upload("PUSH", lu.preset("push"), timeout=60)
+    assert reply.text.startswith("stored"), reply.line
+    t_cmd, seen = lu.run_to_waypoint(link, "PUSH", 5)
+    return port, link, seen
+
+
 @pytest.mark.parametrize("kind", ["removed", "crc-burst", "overload"])
 def test_a_fault_mid_run_is_reported_with_the_servo_id_and_the_run_ends(tmp_path, kind):
     vd = Running(tmp_path)
     try:
-        port = vd.wait_ready()
-        link = Link.tcp("127.0.0.1", port, timeout=20)
-        link.authenticate(vd.key)
-        reply = link.upload("PUSH", lu.preset("push"), timeout=60)
-        assert reply.text.startswith("stored"), reply.line
-        t_cmd, seen = lu.run_to_waypoint(link, "PUSH", 5)
+        port, link, seen = _run_mid_way(vd)
         dxl_id, event_kind = _inject(vd.chain, kind)
         end = lu.wait_event(link, r"^run (finished|stopped|failed)", 30, seen)
         f = lu.fields(end)
@@ -113,16 +118,6 @@ def test_a_fault_mid_run_is_reported_with_the_servo_id_and_the_run_ends(tmp_path
         assert 0 < goals[-1] - t_inj < 0.1
     finally:
         vd.close()
-
-
-def _run_mid_way(vd):
-    port = vd.wait_ready()
-    link = Link.tcp("127.0.0.1", port, timeout=20)
-    link.authenticate(vd.key)
-    reply = link.upload("PUSH", lu.preset("push"), timeout=60)
-    assert reply.text.startswith("stored"), reply.line
-    t_cmd, seen = lu.run_to_waypoint(link, "PUSH", 5)
-    return port, link, seen
 
 
 def test_the_card_removed_mid_run_is_told_and_the_run_goes_on(tmp_path):
