@@ -4,10 +4,12 @@ the bus. Each test is a defect that was over the 8 400 cycles and is not any mor
   - a smooth cycle entering a short segment worked the segment out itself (10 111 cycles);
   - the read-back's one 107-byte Read took its reply and 23 compares at once (12 162, high bound);
   - at the bus's fastest rate the period assumed 15 us to the first byte: replies still arriving
-    at the next tick took the byte-wise decoder (10 340).
+    at the next tick took the byte-wise decoder (10 340);
+  - console bytes taken in the control interrupt while loop() lagged behind an upload over the
+    console (15 021, high bound): PendSV takes them now, below the control interrupt.
 About 10 s of wall time a scenario. Skipped, in one line, where the SAM core / WiFi / SD sources
-are absent. What is still over (console traffic while loop() lags, corrupt replies, Sync Read at
-the high bound) is in make bench's vduebudget rows, as MISS."""
+are absent. What is still over (corrupt replies, Sync Read and the steady cycle with the console's
+line full at the high bound) is in make bench's vduebudget rows, as MISS."""
 import os
 
 import pytest
@@ -60,3 +62,12 @@ def test_at_the_fastest_rate_every_reply_is_whole_at_the_next_tick(elf, tmp_path
 def test_at_the_low_bound_every_cycle_kind_fits(elf, tmp_path, name):
     kinds = _run(elf, tmp_path, name, "low")
     assert max(kinds.values()) <= budget.BUDGET_CYCLES, kinds
+
+
+def test_console_bytes_are_taken_outside_the_control_interrupt(elf, tmp_path):
+    # the console's line full during an upload and a run: the cycles that only read (idle, the
+    # bring-up's read-back) carry no console work at the high bound
+    kinds = _run(elf, tmp_path, "console", "high")
+    quiet = {k: v for k, v in kinds.items() if k != STEADY_FAST}
+    assert "fast sync read -> fast sync read" in quiet and "nothing -> fast sync read" in quiet, sorted(kinds)
+    assert max(quiet.values()) <= budget.BUDGET_CYCLES, quiet

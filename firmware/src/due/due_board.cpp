@@ -24,8 +24,8 @@ void DueBoard::begin() {
 }
 
 void DueBoard::start_control(uint32_t period_us) {
-  // From the first tick on, only the control interrupt reads the UART.
-  console_.hand_over_to_interrupt();
+  // From the first tick on, only PendSV reads the UART (due_console.h).
+  console_.hand_over_to_pump();
   due_control_start(period_us, cycle_fn_, cycle_ctx_);
 }
 

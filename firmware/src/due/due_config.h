@@ -17,27 +17,11 @@
 #ifndef DUE_CONSOLE_BAUD
 #define DUE_CONSOLE_BAUD 115200
 #endif
-// Bytes the control interrupt can hold for loop(): 90 ms of a full-rate
+// Bytes the console pump can hold for loop(): 90 ms of a full-rate
 // console at 115200 baud; beyond that bytes are dropped (and counted).
 #ifndef DUE_CONSOLE_QUEUE
 #define DUE_CONSOLE_QUEUE 1024
 #endif
-// loop() takes the console's bytes, this many at a time with the control
-// interrupt held off (the two never take at once): 16 bytes, ~2 k cycles,
-// is the most a control tick is delayed by it.
-#ifndef DUE_CONSOLE_LOOP_CHUNK
-#define DUE_CONSOLE_LOOP_CHUNK 16
-#endif
-// The control interrupt takes them all only while loop() is stuck (it took
-// none since the last tick: a WiFi or card call) or falls behind (the
-// core's 128-byte ring holds DUE_CONSOLE_ISR_FILL or more: at 100 Hz a
-// period brings 115 bytes). Taking every byte in the interrupt cost ~125
-// cycles a byte at the cost model's high bound: 115 bytes of console traffic
-// a 10 ms period made a 20 k-cycle interrupt.
-#ifndef DUE_CONSOLE_ISR_FILL
-#define DUE_CONSOLE_ISR_FILL 48
-#endif
-
 // --- the servo bus on USART0 (Serial1 pins), driven through its PDC channel
 // Receive buffer: every reply of one exchange must fit between two polls
 // (4 full control-table reads of 148 bytes are about 640 bytes).
@@ -62,10 +46,13 @@
 // --- interrupt priorities (0 = most urgent; the SAM3X has 4 priority bits).
 // The bus has no interrupt at all (PDC), the console UART must not lose a
 // byte while the control cycle runs, SysTick must keep millis()/micros()
-// right inside the control interrupt, USB (native port, unused) comes last.
+// right inside the control interrupt, the console's bytes are taken (and
+// scanned for `stop`) below the control cycle but above loop(), which may be
+// stuck in a WiFi or card call; USB (native port, unused) comes last.
 #define DUE_PRIO_CONSOLE_UART 1
 #define DUE_PRIO_SYSTICK 2
 #define DUE_PRIO_CONTROL 4
+#define DUE_PRIO_CONSOLE_PUMP 6  // PendSV
 #define DUE_PRIO_USB 8
 
 // --- the control timer: TC1 channel 2 (TC5), clocked at MCK/2 = 42 MHz

@@ -1,5 +1,6 @@
 // Console stream over the core's UARTClass (`Serial`). Writes never exceed
 // availableForWrite(), so UARTClass::write never spins on a full buffer.
+// Bytes are taken in PendSV (pump()), below the control interrupt.
 #include "due_console.h"
 
 #include <string.h>
@@ -15,14 +16,15 @@ const int kPumpMax = 256;
 const uint32_t kPrintWaitMs = 40;
 }  // namespace
 
-DueConsole::DueConsole()
-    : scan_(0), scan_ctx_(0), isr_feeds_(false), dropped_(0), loop_takes_(0), loop_takes_seen_(0) {}
+DueConsole::DueConsole() : scan_(0), scan_ctx_(0), pump_runs_(false), dropped_(0) {}
 
 void DueConsole::begin(uint32_t baud) {
   Serial.begin(baud);
   // UARTClass::init enables its interrupt at priority 0; ours is deliberate.
   NVIC_SetPriority(UART_IRQn, DUE_PRIO_CONSOLE_UART);
 }
+
+void DueConsole::hand_over_to_pump() { pump_runs_ = true; }
 
 void DueConsole::set_scanner(DueByteScan fn, void* ctx) {
   scan_ctx_ = ctx;
@@ -43,28 +45,26 @@ int DueConsole::take(int max) {
 }
 
 void DueConsole::pump_from_loop() {
-  loop_takes_ = loop_takes_ + 1;
-  // nothing waiting (the usual loop() pass): no need to hold the control interrupt off
+  // nothing waiting (the usual loop() pass)
   if (Serial.available() <= 0) return;
-  for (int taken = 0; taken < kPumpMax;) {
-    // the queue and the UART's ring have one reader at a time: hold the control interrupt off
-    const bool hold = isr_feeds_;
-    if (hold) NVIC_DisableIRQ(TC5_IRQn);
-    int got = take(DUE_CONSOLE_LOOP_CHUNK);
-    if (hold) NVIC_EnableIRQ(TC5_IRQn);
-    taken += got;
-    if (got < DUE_CONSOLE_LOOP_CHUNK) break;
+  if (pump_runs_) {
+    request_pump();
+    return;
   }
+  take(kPumpMax);  // start-up: no interrupt takes bytes yet
 }
 
 void DueConsole::pump_from_interrupt() {
-  const uint32_t takes = loop_takes_;
-  const bool loop_took = takes != loop_takes_seen_;
-  loop_takes_seen_ = takes;
-  // loop() is taking them and the core's ring has room for another period: leave them to it
-  if (loop_took && Serial.available() < DUE_CONSOLE_ISR_FILL) return;
-  take(kPumpMax);
+  if (Serial.available() > 0) request_pump();
 }
+
+void DueConsole::request_pump() {
+  SCB->ICSR = SCB_ICSR_PENDSVSET_Msk;
+  __DSB();  // taken before the next instruction when the caller is loop()
+  __ISB();
+}
+
+void DueConsole::pump() { take(kPumpMax); }
 
 size_t DueConsole::read(uint8_t* buf, size_t n) {
   pump_from_loop();

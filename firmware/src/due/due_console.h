@@ -1,11 +1,13 @@
 // The USB console on the Due's programming port (UART, `Serial`, through the
 // 16U2 bridge) as the link's console stream. Each byte taken from the UART
 // goes through the App's stop scanner, then into a queue that read() drains
-// in loop(). loop() takes the bytes itself, with the control interrupt held
-// off meanwhile; the control interrupt takes them only while loop() is stuck
-// (a WiFi or card call), so `stop` still works then, within its own budget.
+// in loop(). Once the control interrupt runs, one context takes bytes: PendSV,
+// below the control interrupt and above loop(). loop() asks for it when bytes
+// wait, the control interrupt after each cycle too (loop() may be stuck in a
+// WiFi or card call), so `stop` works then, and the bytes' cost (~125 cycles
+// each) stays out of the control interrupt, which may pre-empt the pump.
 // Context: read()/write()/pump_from_loop() loop(); pump_from_interrupt() the
-// control interrupt.
+// control interrupt; pump() PendSV.
 #ifndef DUE_CONSOLE_H
 #define DUE_CONSOLE_H
 
@@ -25,13 +27,14 @@ class DueConsole : public hostlink::LinkStream {
   void begin(uint32_t baud);
   // Every byte taken from the UART is shown to fn(b, ctx) first.
   void set_scanner(DueByteScan fn, void* ctx);
-  // The control interrupt runs from now on: loop() holds it off while it takes bytes.
-  void hand_over_to_interrupt() { isr_feeds_ = true; }
-  // loop(): move what the UART has into the queue (bounded).
+  // Interrupts run from now on: bytes are taken in PendSV only.
+  void hand_over_to_pump();
+  // loop(): move what the UART has into the queue (bounded), by PendSV once handed over.
   void pump_from_loop();
-  // The control interrupt, after its cycle: the same, only if loop() took
-  // nothing since the last call (it is stuck in a WiFi or card call).
+  // The control interrupt, after its cycle: PendSV takes what waits.
   void pump_from_interrupt();
+  // PendSV (the core's pendSVHook): take what the UART has, bounded.
+  void pump();
 
   size_t read(uint8_t* buf, size_t n) override;
   // What fits in the UART's transmit buffer now; never waits.
@@ -52,10 +55,9 @@ class DueConsole : public hostlink::LinkStream {
   DueByteScan scan_;
   void* scan_ctx_;
   int take(int max);   // up to max bytes from the UART, scanned and queued; returns how many
-  volatile bool isr_feeds_;
+  void request_pump();  // pend PendSV
+  volatile bool pump_runs_;
   volatile uint32_t dropped_;
-  volatile uint32_t loop_takes_;   // pump_from_loop() calls
-  uint32_t loop_takes_seen_;       // the interrupt's copy of it at its last call
 };
 
 #endif

@@ -1,7 +1,8 @@
 // The control interrupt: TC5 (TC1 channel 2) counts MCK/2 = 42 MHz up to RC
 // and interrupts on the RC compare; the handler runs the cycle function and
 // times itself with the DWT cycle counter. Priorities (0 = most urgent):
-// console UART > SysTick > control timer > USB; the bus has no interrupt.
+// console UART > SysTick > control timer > console pump (PendSV) > USB; the
+// bus has no interrupt.
 #include "due_control.h"
 
 #include "due_config.h"
@@ -50,6 +51,7 @@ void due_control_prepare() {
   NVIC_SetPriority(UART_IRQn, DUE_PRIO_CONSOLE_UART);
   NVIC_SetPriority(SysTick_IRQn, DUE_PRIO_SYSTICK);
   NVIC_SetPriority(TC5_IRQn, DUE_PRIO_CONTROL);
+  NVIC_SetPriority(PendSV_IRQn, DUE_PRIO_CONSOLE_PUMP);
   NVIC_SetPriority(UOTGHS_IRQn, DUE_PRIO_USB);
   *kDemcr |= kTrcena;
   *kDwtCyccnt = 0;

@@ -14,15 +14,18 @@ App g_app(g_board);
 // Console bytes seen by the control interrupt: `stop` acts at once.
 void scan_console_byte(uint8_t b, void*) { g_app.scan_console_byte(b); }
 
-// The control interrupt: the cycle, then the console's bytes if loop() is
-// stuck (a stop seen there counts from the next cycle; loop() sees it at
-// once otherwise).
+// The control interrupt: the cycle, then PendSV is asked to take the
+// console's bytes, in case loop() is stuck (a stop seen there counts from
+// the next cycle).
 void control_tick(void*) {
   g_app.control_cycle();
   g_board.serial_console().pump_from_interrupt();
 }
 
 }  // namespace
+
+// PendSV: the core's PendSV_Handler calls this hook (hooks.c has a weak one that halts).
+extern "C" void pendSVHook(void) { g_board.serial_console().pump(); }
 
 void due_setup() {
   g_board.begin();
