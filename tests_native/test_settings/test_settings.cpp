@@ -661,6 +661,27 @@ TEST(SettingsGeometry, GeometriesThatRefuseEverythingAreNoted) {
   EXPECT_TRUE(noted) << (notes(c).empty() ? "" : notes(c)[0]);
 }
 
+TEST(Settings, OnControllerLostIsExactlyHoldOrContinue) {
+  Parsed r;
+  parse(&r, "# nothing\n");
+  EXPECT_TRUE(r.s.hold_on_controller_lost);  // the default holds the arm
+  parse(&r, "on_controller_lost = continue\n");
+  EXPECT_TRUE(errors(r).empty());
+  EXPECT_FALSE(r.s.hold_on_controller_lost);
+  parse(&r, "on_controller_lost = hold\n");
+  EXPECT_TRUE(errors(r).empty());
+  EXPECT_TRUE(r.s.hold_on_controller_lost);
+  // a word that only begins with one of them is neither
+  parse(&r, "on_controller_lost = holding\n");
+  ASSERT_EQ(1u, errors(r).size());
+  EXPECT_EQ("PERSEUS.CFG line 1: on_controller_lost: 'holding' is not hold or continue", errors(r)[0]);
+  EXPECT_TRUE(r.s.hold_on_controller_lost);
+  parse(&r, "on_controller_lost = continued\n");
+  ASSERT_EQ(1u, errors(r).size());
+  EXPECT_EQ("PERSEUS.CFG line 1: on_controller_lost: 'continued' is not hold or continue", errors(r)[0]);
+  EXPECT_TRUE(r.s.hold_on_controller_lost);
+}
+
 TEST(Settings, TorqueCheckRequireOrWarn) {
   Parsed r;
   parse(&r, "# nothing\n");
