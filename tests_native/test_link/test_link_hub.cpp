@@ -350,6 +350,15 @@ TEST(Auth, NoKeyConfigured) {
   EXPECT_TRUE(r.hub.set_key(r.key, 32));
 }
 
+TEST(Auth, AMissingKeyBufferIsNoKeyAndDropsTheOldOne) {
+  Rig r;  // starts with a key
+  ASSERT_TRUE(r.hub.key_valid());
+  EXPECT_FALSE(r.hub.set_key(nullptr, LINK_KEY_BYTES));
+  EXPECT_FALSE(r.hub.key_valid());
+  FakeStream& t = r.connect(0);
+  EXPECT_EQ(r.cmd(t, "auth"), "error auth: no valid link key is configured on the device; TCP is read-only");
+}
+
 TEST(Auth, SessionDiesWithTheConnection) {
   Rig r;
   FakeStream& t = r.connect(0);
