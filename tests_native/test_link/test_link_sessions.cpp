@@ -313,6 +313,30 @@ TEST(Sessions, ASessionWaitingForOutputRoomTakesNoInput) {
   EXPECT_TRUE(r.hub.takes_input(0) || t.unread() > 0);
 }
 
+// A line that waits behind an open reply belongs to its peer: if that peer
+// goes, the next one on the slot is not answered for it.
+TEST(Sessions, ANewPeerGetsNoAnswerToTheLineItsPredecessorLeftWaiting) {
+  Rig r;
+  r.handler.answer = false;  // the first command's reply stays open
+  FakeStream& t = r.connect(0);
+  t.send("status\n" + std::string(LINK_MAX_LINE + 10, 'x') + "\n");
+  r.service(10);
+  ASSERT_EQ(r.handler.commands.size(), 1u);
+  ASSERT_TRUE(r.hub.session(1).reply_open());
+  ASSERT_TRUE(t.take_lines().empty());  // the long line's error waits behind the open reply
+  r.disconnect(0);
+  r.handler.answer = true;
+  // a new peer on the same slot
+  t.input.clear();
+  t.input_pos = 0;
+  t.output.clear();
+  t.up = true;
+  r.service(10);
+  EXPECT_EQ(t.take_lines(),
+            (std::vector<std::string>{"* perseus link 1: tcp1 (auth to change anything; stop always works)"}));
+  EXPECT_EQ(r.cmd(t, "status"), "ok status");
+}
+
 TEST(Sessions, DeadControllerLosesControlInBoundedTime) {
   Rig r;
   FakeStream& a = r.connect(0);
