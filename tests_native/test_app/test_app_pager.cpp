@@ -142,6 +142,24 @@ TEST_F(AppTest, ShowOfAFileReplacedMeanwhileIsNeverAMixOfTwoVersions) {
   EXPECT_EQ(split_lines(v2), again.data);
 }
 
+// reply_line gives the lines of list, log and status: the status lines only
+// for a status reply with its snapshot; any other call ends the reply at once.
+TEST_F(AppTest, ReplyLineShowsStatusOnlyForAStatusReplyWithItsSnapshot) {
+  rig.boot_only();
+  App::StatusSnapshot snap;
+  memset(&snap, 0, sizeof snap);
+  char buf[LINK_MAX_OUT_LINE];
+  hostlink::TextBuf t(buf, sizeof buf);
+  EXPECT_EQ(1, rig.app->reply_line(App::REPLY_STATUS, 0, &snap, t));
+  EXPECT_TRUE(starts(t.c_str(), "board=testboard chain=offline")) << t.c_str();
+  t.clear();
+  EXPECT_EQ(-1, rig.app->reply_line(App::REPLY_SHOW, 0, &snap, t));  // show's lines come from its file
+  EXPECT_STREQ("reply", t.c_str());
+  t.clear();
+  EXPECT_EQ(-1, rig.app->reply_line(App::REPLY_STATUS, 0, nullptr, t));  // no snapshot: nothing to show
+  EXPECT_STREQ("reply", t.c_str());
+}
+
 TEST_F(AppTest, StatusRepliesAreEachOneSnapshotWhileAnotherSessionAsks) {
   boot_with_wave();
   ASSERT_TRUE(starts(rig.connect(0), "* perseus link"));
