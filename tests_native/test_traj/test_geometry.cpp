@@ -68,6 +68,19 @@ TEST(Geometry, SegmentDistance) {
   EXPECT_NEAR(traj_segment_distance({1, 1}, {2, 2}, {0, 0}, {0, 0}), sqrtf(2.0f), 1e-6);      // point vs segment
 }
 
+// The nearest points are both segments' second ends: each end point's foot
+// lies past the far end of the other segment (clamped to it, not before the start).
+TEST(Geometry, SegmentDistanceBetweenFarEnds) {
+  EXPECT_NEAR(traj_segment_distance({0, 0}, {1, 0}, {3, 0}, {2, 0}), 1.0f, 1e-6);             // collinear, ends facing
+  EXPECT_NEAR(traj_segment_distance({0, 0}, {1, 1}, {3, 1}, {2, 1}), 1.0f, 1e-6);             // parallel rows apart
+}
+
+// A segment that runs more in y than in x: its length counts both.
+TEST(Geometry, SegmentDistanceToASteepSegmentsInterior) {
+  EXPECT_NEAR(traj_segment_distance({0, 0}, {0, 1}, {1, 0.5f}, {2, 0.5f}), 1.0f, 1e-6);       // vertical a-b
+  EXPECT_NEAR(traj_segment_distance({0, 0}, {0.5f, 2}, {1.5f, 1}, {3, 1}), 2.5f / sqrtf(4.25f), 1e-5);  // steep a-b
+}
+
 TEST(Geometry, StraightArmIsNotACrossing) {
   // Collinear links: the cross products of the crossing test are rounding noise
   // of either sign and once read as a crossing (gap 0: a false clearance

@@ -617,3 +617,52 @@ TEST(Interp, NoSegmentOfADegenerateTrajectory) {
   EXPECT_EQ(TRAJ_NO_SEGMENT, traj_segment_at(g_t, 0));
   g_t.count = n;
 }
+
+// The tangent at the last waypoint is 0 (the arm ends at rest) whatever the
+// table holds past count: a shorter file loaded over a longer one leaves
+// the old waypoints behind it.
+TEST(Interp, EndTangentIgnoresWaypointsLeftPastTheCount) {
+  example(&g_t);
+  traj_add(&g_t, 5000, 1792, 2560, 3000, 1);  // continues every channel's trend
+  std::unique_ptr<Trajectory> clean(new Trajectory);
+  example(clean.get());
+  g_t.count = 3;
+  for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
+    EXPECT_EQ(traj_tangent(g_t, 2, ch), 0.0f) << int(ch);
+    for (float s = 0.0f; s <= 1.0f; s += 0.125f)
+      EXPECT_EQ(traj_segment_value(g_t, 1, ch, s), traj_segment_value(*clean, 1, ch, s)) << int(ch) << " s=" << s;
+  }
+}
+
+// Sampled every cycle, each segment's coefficients are worked out ahead in
+// the segment before it, the last one included: only the first entry works
+// its segment out in the cycle itself.
+TEST(Interp, LookAheadPreparesEverySegmentIncludingTheLast) {
+  example(&g_t);
+  TrajCursor c;
+  traj_cursor_reset(&c);
+  uint16_t out[PERSEUS_CHANNELS];
+  for (uint32_t us = 0; us < 3000000; us += 10000) traj_sample(g_t, &c, us, out);
+  EXPECT_EQ(c.seg, 1);
+  EXPECT_EQ(c.worked, 1u) << "entries that had to work out their own segment";
+}
+
+// A channel number past the last one has no cubic: all zero, also for a
+// window at the last waypoint (nothing is read past goal[]).
+TEST(Interp, WindowCubicOfAChannelPastTheLastIsZero) {
+  Waypoint wp[2];
+  memset(wp, 0, sizeof wp);
+  wp[0].t_ms = 1000;
+  for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) wp[0].goal[ch] = 2048;
+  wp[1].t_ms = 0x0BCD0ABCu;  // what lies right after wp[0].goal[]
+  TrajWindow w;
+  w.w[0] = nullptr;
+  w.w[1] = &wp[0];
+  w.w[2] = nullptr;
+  w.w[3] = nullptr;
+  float k[4] = {7, 7, 7, 7};
+  traj_window_cubic(w, PERSEUS_CHANNELS, k);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(k[i], 0.0f) << i;
+  traj_window_cubic(w, 0, k);
+  EXPECT_EQ(k[0], 2048.0f);
+}
