@@ -80,6 +80,8 @@ TEST(MotionApproach, NothingToMoveIsZeroLength) {
 TEST(MotionApproach, ClampsGoalsToCountRange) {
   EXPECT_EQ(0, motion_clamp_goal(-7));
   EXPECT_EQ(4095, motion_clamp_goal(5000));
+  EXPECT_EQ(4095, motion_clamp_goal(4096));   // one past the last count is clamped too
+  EXPECT_EQ(4095, motion_clamp_goal(4095));
   EXPECT_EQ(1234, motion_clamp_goal(1234));
 }
 
@@ -226,6 +228,8 @@ TEST(MotionSettings, BadValuesAreRefusedByName) {
       {[](MotionSettings* s) { s->max_missed = 251; }, "max_missed"},
       {[](MotionSettings* s) { s->feedback_timeout_ms = 10; }, "feedback_timeout_ms"},
       {[](MotionSettings* s) { s->late_limit_ms = 5; }, "late_limit_ms"},
+      {[](MotionSettings* s) { s->stall_ms = 15; }, "stall_ms"},   // under 2 periods of 10 ms
+      {[](MotionSettings* s) { s->stall_ms = MOTION_MAX_TIMEOUT_MS + 1; }, "stall_ms"},
   };
   for (const Case& c : cases) {
     MotionSettings s;

@@ -564,3 +564,54 @@ TEST(MotionSmooth, FinishedOnlyWithTheLastWaypointsGoalOnTheBus) {
     }
   }
 }
+
+// A step run that times out says how many waypoints it reached before the
+// one it stopped at (waypoint 0 here: R2 is jammed on the way to 1).
+TEST(MotionStep, ATimedOutRunCountsTheWaypointsReached) {
+  Rig rig;
+  make_push(&g_traj);
+  rig.place_at(g_traj.wp[0]);
+  rig.plant.ax[2].blocked = true;
+  ASSERT_TRUE(rig.ex.start(g_traj, MODE_STEP, rig.fb, rig.now_us, nullptr));
+  rig.run(1000);
+  ASSERT_EQ(RESULT_FAILED, rig.ex.summary().result);
+  ASSERT_EQ(CAUSE_STEP_TIMEOUT, rig.ex.summary().fail_cause);
+  ASSERT_EQ(1u, rig.events_of(EV_WAYPOINT).size());
+  EXPECT_EQ(1, rig.ex.summary().waypoints_passed);
+}
+
+// A late cycle past the end of a smooth run leaves more waypoints to count
+// than a cycle counts: the run finishes only once every one is counted,
+// each with its event, even though the arm is there at once.
+TEST(MotionTiming, ARunPastItsEndInOneGapFinishesAfterCountingEveryWaypoint) {
+  Rig rig;
+  memset(&g_traj, 0, sizeof(g_traj));
+  g_traj.count = 101;   // 200 ms of standing still, a waypoint every 2 ms
+  for (int i = 0; i < PERSEUS_CHANNELS; i++) g_traj.ids[i] = (uint8_t)(i + 1);
+  for (int k = 0; k < 101; k++) {
+    g_traj.wp[k].t_ms = (uint32_t)(2 * k);
+    for (int i = 0; i < 3; i++) g_traj.wp[k].goal[i] = 2048;
+    g_traj.wp[k].goal[3] = 1025;
+  }
+  rig.place_at(g_traj.wp[0]);
+  ASSERT_TRUE(rig.ex.start(g_traj, MODE_SMOOTH, rig.fb, rig.now_us, nullptr));
+  for (int k = 0; k < 10; k++) rig.tick();
+  rig.tick(140000);   // from about 90 ms to past the 200 ms end
+  rig.run(100);
+  ASSERT_EQ(RESULT_FINISHED, rig.ex.summary().result);
+  uint32_t counted = 0;
+  bool finished = false, counted_after = false;
+  for (const MotionEvent& e : rig.events) {
+    if (e.type == EV_WAYPOINT) {
+      counted += (uint32_t)e.detail;
+      counted_after = counted_after || finished;
+    }
+    if (e.type == EV_FINISHED) {
+      finished = true;
+      EXPECT_EQ(101u, counted) << "finished with waypoints not yet counted";
+    }
+  }
+  EXPECT_TRUE(finished);
+  EXPECT_FALSE(counted_after);
+  EXPECT_EQ(101, rig.ex.summary().waypoints_passed);
+}
