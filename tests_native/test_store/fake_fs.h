@@ -30,6 +30,8 @@ class FakeFs : public FileSystem {
   FailMode fail_mode = FAIL_ERROR;
   long reads = 0;         // read calls so far
   long fail_read_at = -1; // this read call fails
+  long short_read_at = -1; // this read call returns one byte less than asked (as a card may)
+  bool size_fails = false; // size() answers -1 (the card cannot tell)
   bool refuse_mkdir = false;
   size_t capacity = static_cast<size_t>(-1);  // bytes the card holds: writes past it are cut short (a full card)
   bool read_only = false;                     // write-protected: nothing can be created, written or removed
@@ -75,6 +77,7 @@ class FakeFs : public FileSystem {
   int open_append(const char* path) { return open_writer(path, false); }
   int32_t read(int h, uint8_t* buf, uint32_t len) {
     if (dead || !valid(h) || h_[h].writer) return -1;
+    if (reads == short_read_at && len > 1) --len;
     if (reads++ == fail_read_at) return -1;
     const std::vector<uint8_t>& d = files[h_[h].path];
     uint32_t n = 0;
@@ -111,7 +114,7 @@ class FakeFs : public FileSystem {
     return true;
   }
   int32_t size(int h) {
-    if (dead || !valid(h)) return -1;
+    if (dead || !valid(h) || size_fails) return -1;
     return static_cast<int32_t>(files[h_[h].path].size());
   }
   bool sync(int h) {

@@ -790,3 +790,127 @@ TEST_P(StoreTest, TheCheckAlongsideTheUploadKeepsTheReadBackCrc) {
   EXPECT_NE(nullptr, strstr(err, "read-back CRC-32 mismatch")) << err;
   EXPECT_FALSE(store.exists("PUSH"));
 }
+
+// --- a slot that changed on the card after begin() listed it (issue 25)
+
+// Cut short behind the store's back: the load says how many content bytes
+// the card still has of how many were committed.
+TEST_P(StoreTest, ALoadOfAFileCutShortSaysHowMuchIsLeft) {
+  std::string data = body(600, 4);
+  ASSERT_TRUE(upload(store, "PUSH", data, sink, &msg)) << msg;
+  std::string raw = card->read("TRAJ/PUSH.T0");
+  ASSERT_EQ(data.size() + 2 * STORE_RECORD_BYTES, raw.size());
+  card->write("TRAJ/PUSH.T0", raw.substr(0, STORE_RECORD_BYTES + 250));
+  EXPECT_EQ("<error: TRAJ/PUSH.T0 is truncated: 250 of 600 content bytes>", loaded(store, "PUSH"));
+  // shorter than the header: none of the content is left
+  card->write("TRAJ/PUSH.T0", raw.substr(0, 7));
+  EXPECT_EQ("<error: TRAJ/PUSH.T0 is truncated: 0 of 600 content bytes>", loaded(store, "PUSH"));
+}
+
+// A card that cannot tell a file's size: the load does not take the file as whole.
+TEST(StoreCard, ALoadIsRefusedWhenTheCardCannotTellTheSize) {
+  FakeFs fs;
+  TrajStore st;
+  char err[160] = "";
+  ASSERT_TRUE(st.begin(&fs, err, sizeof err)) << err;
+  RecordingSink s;
+  std::string msg;
+  ASSERT_TRUE(upload(st, "PUSH", body(600, 4), s, &msg)) << msg;
+  fs.size_fails = true;
+  RecordingSink run;
+  EXPECT_FALSE(st.load("PUSH", run, err, sizeof err));
+  EXPECT_NE(nullptr, strstr(err, "TRAJ/PUSH.T0")) << err;
+  EXPECT_FALSE(st.loading());
+}
+
+// --- the reader shared by a load and an upload's check (issue 25)
+
+TEST_P(StoreTest, NoUploadHasReceivedNothing) {
+  TrajStore fresh;
+  EXPECT_EQ(0u, fresh.upload_received());
+  EXPECT_EQ(0u, store.upload_received());
+}
+
+// Ending a load (a run stopped while its file was read) ends that, and
+// leaves an upload's check that holds the reader going.
+TEST_P(StoreTest, AbortingALoadLeavesAnUploadsCheckAlone) {
+  std::string data = body(3000, 3);
+  ASSERT_TRUE(store.upload_begin("NEW", static_cast<uint32_t>(data.size()), ref_crc32(data), err, sizeof err)) << err;
+  SliceSink s;
+  ASSERT_TRUE(store.upload_check_begin(s));
+  store.load_abort();
+  EXPECT_TRUE(store.upload_checking());
+  int slices = 0;
+  write_checking(store, data, 500, s, &slices);
+  EXPECT_GT(slices, 0);
+  ASSERT_TRUE(store.upload_commit(s, err, sizeof err)) << err;
+  EXPECT_EQ(data, s.data);
+}
+
+// loop() services the check and the commit in the same calls: once the
+// commit has begun, the check's step leaves the reader to it, so the sink
+// sees every byte once and the commit stores.
+TEST_P(StoreTest, TheChecksStepLeavesTheReaderToTheCommit) {
+  std::string data = body(5000, 6);
+  ASSERT_TRUE(store.upload_begin("NEW", static_cast<uint32_t>(data.size()), ref_crc32(data), err, sizeof err)) << err;
+  SliceSink s;
+  ASSERT_TRUE(store.upload_check_begin(s));
+  int slices = 0;
+  write_checking(store, data, 700, s, &slices);
+  TrajStore::Step r;
+  int steps = 0;
+  do {
+    store.upload_check_step();
+    r = store.upload_commit_step(s, err, sizeof err);
+    ASSERT_LT(++steps, 10000);
+  } while (r == TrajStore::STEP_MORE);
+  ASSERT_EQ(TrajStore::STEP_DONE, r) << err;
+  EXPECT_EQ(data, s.data);
+  EXPECT_EQ(1, s.finishes);
+  EXPECT_EQ(data, loaded(store, "NEW"));
+}
+
+// The commit's CRC-only read takes STORE_REREAD_BYTES a call even when the
+// card hands back a sector one byte short: the short read costs no call.
+namespace {
+struct RereadRun {
+  int steps = 0;
+  long first_reread_read = -1;   // index of the first read of the first call that read many times
+  std::string msg;
+};
+RereadRun commit_checked(const std::string& data, long short_read_at) {
+  RereadRun out;
+  FakeFs fs;
+  TrajStore st;
+  char e[160] = "";
+  if (!st.begin(&fs, e, sizeof e)) {
+    out.msg = e;
+    return out;
+  }
+  fs.short_read_at = short_read_at;
+  SliceSink s;
+  st.upload_begin("NEW", static_cast<uint32_t>(data.size()), ref_crc32(data), e, sizeof e);
+  st.upload_check_begin(s);
+  int slices = 0;
+  write_checking(st, data, 512, s, &slices);
+  TrajStore::Step r;
+  do {
+    const long before = fs.reads;
+    r = st.upload_commit_step(s, e, sizeof e);
+    if (out.first_reread_read < 0 && fs.reads - before > 2) out.first_reread_read = before;
+    ++out.steps;
+  } while (r == TrajStore::STEP_MORE && out.steps < 10000);
+  out.msg = r == TrajStore::STEP_DONE ? "stored" : e;
+  return out;
+}
+}  // namespace
+
+TEST(StoreCard, ACommitsReReadUsesItsWholeBudgetAfterAShortRead) {
+  const std::string data = body(2 * STORE_REREAD_BYTES, 8);
+  RereadRun plain = commit_checked(data, -1);
+  ASSERT_EQ("stored", plain.msg);
+  ASSERT_GE(plain.first_reread_read, 0) << "no call read the card more than twice";
+  RereadRun shorted = commit_checked(data, plain.first_reread_read);
+  ASSERT_EQ("stored", shorted.msg);
+  EXPECT_EQ(plain.steps, shorted.steps);
+}
