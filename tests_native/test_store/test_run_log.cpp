@@ -326,3 +326,11 @@ TEST(RunLogNoCard, NotReady) {
   log.service(512);
   EXPECT_TRUE(log.idle());
 }
+
+// Before begin() (no card yet) the log holds nothing: the status it feeds
+// shows no bytes waiting for the card.
+TEST(RunLogFresh, NothingIsBufferedBeforeBegin) {
+  RunLog fresh;
+  EXPECT_EQ(0u, fresh.buffered());
+  EXPECT_EQ(0u, fresh.samples());
+}
