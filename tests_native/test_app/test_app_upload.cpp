@@ -111,5 +111,63 @@ TEST_F(AppTest, DeleteRemovesAndUnknownNamesAreNamed) {
   EXPECT_EQ("error name: no trajectory named NOPE", show.final_line);
 }
 
+// A valid stamped PTRJ file of n rows, a slow swing of R0 (about 20 bytes a row).
+std::string swing_file(int n) {
+  std::vector<std::vector<int> > rows;
+  for (int k = 0; k < n; ++k) rows.push_back({k * 100, 2148 + (k % 40 < 20 ? k % 40 : 40 - k % 40), 2048, 2048, 500});
+  return ptrj(rows);
+}
+
+// From a connection that keeps what is not read (TCP), an upload is held
+// back while, and only while, it is PERSEUS_CHECK_LAG_BYTES ahead of its check.
+TEST_F(AppTest, AnUploadIsHeldBackOnlyWhileItsCheckLagsBehind) {
+  ASSERT_TRUE(rig.boot());
+  EXPECT_EQ(static_cast<size_t>(-1), rig.app->upload_room()) << "no upload, no check: nothing to hold back";
+  const std::string data = swing_file(200);
+  ASSERT_GT(data.size(), 2u * PERSEUS_CHECK_LAG_BYTES);
+  char err[160] = "";
+  ASSERT_TRUE(rig.app->upload_begin("NEW", static_cast<uint32_t>(data.size()), ref_crc32(data), err, sizeof err)) << err;
+  EXPECT_EQ(static_cast<size_t>(PERSEUS_CHECK_LAG_BYTES), rig.app->upload_room()) << "nothing received yet";
+  const uint8_t* d = reinterpret_cast<const uint8_t*>(data.data());
+  ASSERT_TRUE(rig.app->upload_write(d, PERSEUS_CHECK_LAG_BYTES + 100, err, sizeof err)) << err;
+  EXPECT_EQ(0u, rig.app->upload_room()) << "received 1124 bytes, none checked: no room";
+  rig.run(100);   // loop() lets the check catch up with what is on the card
+  const size_t room = rig.app->upload_room();
+  EXPECT_GT(room, 0u);
+  EXPECT_LE(room, static_cast<size_t>(PERSEUS_CHECK_LAG_BYTES));
+  ASSERT_TRUE(rig.app->upload_write(d + PERSEUS_CHECK_LAG_BYTES + 100, data.size() - PERSEUS_CHECK_LAG_BYTES - 100,
+                                    err, sizeof err)) << err;
+  hostlink::UploadSink::Commit c;
+  int calls = 0;
+  while ((c = rig.app->upload_commit(err, sizeof err)) == hostlink::UploadSink::COMMIT_AGAIN) ASSERT_LT(++calls, 5000);
+  EXPECT_EQ(hostlink::UploadSink::COMMIT_STORED, c) << err;
+}
+
+// A streamed (PTRJ) upload whose check began while a run held the run
+// buffer keeps that check at the commit once the run is over: only a
+// legacy file, which needs the buffer, is checked over again.
+TEST_F(AppTest, AStreamedUploadCheckedDuringARunKeepsItsCheckAtTheCommit) {
+  boot_with_wave();
+  ASSERT_TRUE(rig.command("run WAVE").ok());
+  ASSERT_FALSE(rig.wait_event("run started", 1000).empty());
+  const std::string data = swing_file(300);
+  char err[160] = "";
+  ASSERT_TRUE(rig.app->upload_begin("NEW", static_cast<uint32_t>(data.size()), ref_crc32(data), err, sizeof err)) << err;
+  ASSERT_TRUE(rig.app->upload_write(reinterpret_cast<const uint8_t*>(data.data()), data.size(), err, sizeof err)) << err;
+  rig.run(5);   // the check starts while the run is on
+  ASSERT_FALSE(rig.wait_event("run finished", 1000).empty());
+  rig.run(data.size() / PERSEUS_CHECK_SLICE_BYTES);   // and catches up with the card
+  hostlink::UploadSink::Commit c;
+  int calls = 0;
+  while ((c = rig.app->upload_commit(err, sizeof err)) == hostlink::UploadSink::COMMIT_AGAIN) ASSERT_LT(++calls, 5000);
+  ASSERT_EQ(hostlink::UploadSink::COMMIT_STORED, c) << err;
+  EXPECT_TRUE(has(err, "format=ptrj")) << err;
+  // what is left: the last write chunk, the settle and the CRC-only read; checking
+  // all of it again would take data.size() / PERSEUS_CHECK_SLICE_BYTES calls
+  const int most = (int)(STORE_WRITE_CHUNK / PERSEUS_CHECK_SLICE_BYTES + data.size() / STORE_REREAD_BYTES + 8);
+  EXPECT_LE(calls, most) << "calls of the commit for a " << data.size() << "-byte file";
+  EXPECT_GT((int)(data.size() / PERSEUS_CHECK_SLICE_BYTES), most);
+}
+
 }  // namespace
 }  // namespace apptest
