@@ -8,6 +8,7 @@
 
 #include <random>
 
+#include "dxl_crc.h"
 #include "dxl_fast.h"
 #include "dxl_status.h"
 #include "dxl_test_util.h"
@@ -120,6 +121,22 @@ Bytes fast_reply(int32_t base) {
   std::vector<FastSection> s;
   for (uint8_t i = 0; i < 4; ++i) s.push_back(FastSection{0, (uint8_t)(i + 1), le32(base + i)});
   return fast_status(s, 4);
+}
+
+// A whole reply with corrupt sections: taken at once, every section judged as feed() judges it.
+void expect_fast_judged_as_feed(const Bytes& b, const char* why) {
+  dxl::FastReplyDecoder d, twin;
+  d.arm(4, 4);
+  twin.arm(4, 4);
+  ASSERT_EQ(b.size(), d.take_whole(b.data(), b.size())) << why;
+  EXPECT_FALSE(d.clean()) << why;
+  std::string whole;
+  for (uint8_t s = 0; s < d.sections(); ++s) {
+    d.select(s);
+    whole += section_of(d);
+  }
+  EXPECT_EQ(feed_all(twin, b, 0, b.size()), whole) << why;
+  EXPECT_EQ(state_of(twin), state_of(d)) << why;
 }
 
 void expect_fast_refused(const Bytes& b, const char* why) {
@@ -241,25 +258,74 @@ TEST(FastSyncFastPath, ExpectedReplyTakenWholeAsFeedWouldDecodeIt) {
   EXPECT_EQ(le32(2002), Bytes(d.data(), d.data() + 4));
 }
 
-TEST(FastSyncFastPath, RefusesWhatFeedMustJudge) {
+TEST(FastSyncFastPath, CorruptSectionsOfAWholeReplyAreJudgedAsFeedWould) {
   Bytes good = fast_reply(1500);
   for (size_t sec = 0; sec < 4; ++sec) {
     Bytes bad = good;
     bad[8 + sec * 8 + 3] ^= 0x20;  // one actuator's data: feed() blames that section alone
-    expect_fast_refused(bad, "corrupt section");
+    expect_fast_judged_as_feed(bad, "corrupt section");
     Bytes badcrc = good;
-    badcrc[8 + sec * 8 + 6] ^= 0x01;
-    expect_fast_refused(badcrc, "corrupt CRC field");
+    badcrc[8 + sec * 8 + 6] ^= 0x01;  // a CRC field heard wrong by us alone: it and the next fail
+    expect_fast_judged_as_feed(badcrc, "corrupt CRC field");
     Bytes wrongid = good;
     wrongid[8 + sec * 8 + 1] = 9;  // an ID byte changed on the wire fails its CRC
-    expect_fast_refused(wrongid, "wrong ID byte");
+    expect_fast_judged_as_feed(wrongid, "wrong ID byte");
   }
-  expect_fast_refused(Bytes(good.begin(), good.end() - 1), "last section cut short");
-  expect_fast_refused(Bytes(good.begin(), good.begin() + 20), "half the reply");
-  // three sections where four were declared: the missing one is left to the deadlines
-  std::vector<FastSection> three;
+  // the later actuators heard the corrupt byte too: their CRCs cover it, only its own section fails
+  std::vector<FastSection> s;
+  for (uint8_t i = 0; i < 4; ++i) s.push_back(FastSection{0, (uint8_t)(i + 1), le32(1500 + i)});
+  Bytes heard = fast_status(s, 4);
+  heard[8 + 8 + 3] ^= 0x20;
+  for (size_t sec = 2; sec < 4; ++sec) {   // each later CRC over what it heard, the corrupt byte included
+    uint16_t c = dxl::crc16(0, heard.data(), 8 + sec * 8 + 6);
+    heard[8 + sec * 8 + 6] = (uint8_t)(c & 0xFF);
+    heard[8 + sec * 8 + 7] = (uint8_t)(c >> 8);
+  }
+  expect_fast_judged_as_feed(heard, "corrupt byte heard by the later actuators");
+  dxl::FastReplyDecoder d;
+  d.arm(4, 4);
+  ASSERT_EQ(heard.size(), d.take_whole(heard.data(), heard.size()));
+  const bool want[4] = {true, false, true, true};
+  for (uint8_t i = 0; i < 4; ++i) {
+    d.select(i);
+    EXPECT_EQ(want[i], d.intact()) << "section " << (int)i;
+  }
+  EXPECT_EQ(1u, d.bad_sections());
+}
+
+// The sections whole so far are taken at once; feed() takes the rest as it
+// comes, and the two together decode as feed() alone (a lost or late section
+// no longer sends the whole reply byte by byte).
+TEST(FastSyncFastPath, SectionsWholeSoFarAreTakenAndFeedTakesTheRest) {
+  Bytes good = fast_reply(1500);
+  Bytes hit = good;
+  hit[8 + 8 + 3] ^= 0x20;  // and the same with section 1 corrupt
+  std::vector<FastSection> three;   // three sections where four were declared: one lost
   for (uint8_t i = 0; i < 3; ++i) three.push_back(FastSection{0, (uint8_t)(i + 1), le32(7)});
-  expect_fast_refused(fast_status(three, 4, 4), "a section missing");
+  Bytes lost = fast_status(three, 4, 4);
+  for (Bytes* b : {&good, &hit, &lost}) {
+    for (size_t cut = 16; cut < b->size(); ++cut) {
+      dxl::FastReplyDecoder d, twin;
+      d.arm(4, 4);
+      twin.arm(4, 4);
+      const size_t took = d.take_whole(b->data(), cut);
+      ASSERT_EQ(8 + (cut - 8) / 8 * 8, took) << "cut at " << cut;
+      std::string ev;
+      for (uint8_t s = 0; s < d.sections(); ++s) {
+        d.select(s);
+        ev += section_of(d);
+      }
+      EXPECT_TRUE(d.in_packet()) << "cut at " << cut;
+      ev += feed_all(d, *b, took, b->size());
+      EXPECT_EQ(feed_all(twin, *b, 0, b->size()), ev) << "cut at " << cut;
+      EXPECT_EQ(state_of(twin), state_of(d)) << "cut at " << cut;
+    }
+  }
+}
+
+TEST(FastSyncFastPath, RefusesWhatFeedMustJudge) {
+  Bytes good = fast_reply(1500);
+  expect_fast_refused(Bytes(good.begin(), good.begin() + 15), "the first section not whole yet");
   Bytes plain = status(1, 0, le32(5));
   expect_fast_refused(plain, "an ordinary status packet");
   Bytes lenbad = good;

@@ -22,6 +22,14 @@ extern uint16_t crc_table[256];
 // One byte into a CRC whose bits above 16 are junk (they never reach the index or the result).
 inline uint32_t crc_step(uint32_t c, uint32_t b) { return (c << 8) ^ crc_table[((c >> 8) ^ b) & 0xFF]; }
 
+// Continue a CRC over n zero bytes: what a difference between two CRCs
+// becomes across n bytes both saw alike (CRC-16 is linear).
+inline uint16_t crc16_zeros(uint16_t crc, size_t n) {
+  uint32_t c = crc;
+  for (size_t i = 0; i < n; ++i) c = crc_step(c, 0);
+  return (uint16_t)c;
+}
+
 // crc16() inline, a word at a time, the last one to three bytes straight
 // through (one jump, not a loop's three): for the control cycle's few short
 // runs, where a call and its loop cost as much as the bytes.

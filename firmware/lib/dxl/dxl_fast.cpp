@@ -7,7 +7,7 @@ namespace dxl {
 FastReplyDecoder::FastReplyDecoder()
     : state_(S_HUNT), len_(0), count_(0), declared_(0), done_(0), len_field_(0), pos_(0),
       crc_(0), crc_at_end_(0), expected_diff_(0), head_field_(0), head_crc_(0), header_seen_(false), intact_(false),
-      whole_(0), cur_(section_), garbage_(0), bad_sections_(0), malformed_(0) {
+      whole_(0), whole_bad_(0), whole_done_(0), cur_(section_), garbage_(0), bad_sections_(0), malformed_(0) {
   for (uint8_t i = 0; i < 4; ++i) window_[i] = 0;
   for (size_t i = 0; i < sizeof section_; ++i) section_[i] = 0;
 }
@@ -45,43 +45,65 @@ size_t FastReplyDecoder::take_whole(const uint8_t* buf, size_t n) {
   const uint16_t field = (uint16_t)(buf[5] | (buf[6] << 8));
   const uint16_t per = (uint16_t)(len_ + 4);
   if (field < 1 + per || (field - 1) % per != 0 || (field - 1) / per > count_) return 0;
-  const size_t total = 7u + field;
-  if (total > n) return 0;
   const uint8_t declared = (uint8_t)((field - 1) / per);
+  // The sections whole in buf: all of them, or those before a section still
+  // on its way or lost (feed() takes the rest as it comes).
+  const size_t whole = (n - 8) / per < declared ? (n - 8) / per : declared;
+  if (whole == 0 || whole > 32) return 0;
   // Every section's CRC covers all bytes before it: a clean reply has no
-  // difference anywhere (feed() would find every section intact).
-  // One CRC run from each section's CRC field to the next one's (fewer,
-  // longer runs: the block loop takes four bytes at a time).
-  // The header's CRC is kept: every cycle's reply declares the same length.
+  // difference anywhere. Otherwise each section is judged as feed() judges
+  // it (its difference zero, or the one before carried over zero bytes),
+  // a run of CRC a section instead of a call a byte: a corrupt reply costs
+  // about what a clean one does. The header's CRC is kept: every cycle's
+  // reply declares the same length.
   if (field != head_field_) {
     head_crc_ = crc16(0, buf, 8);
     head_field_ = field;
   }
-  uint16_t crc = crc16_inline(head_crc_, buf + 8, len_ + 2u);
-  const uint8_t* field_at = buf + 8 + len_ + 2;
-  for (uint8_t i = 0; i < declared; ++i, field_at += per) {
-    if (crc != (uint16_t)(field_at[0] | (field_at[1] << 8))) return 0;
-    crc = crc16_inline(crc, field_at, i + 1 < declared ? per : 2u);
+  const uint16_t body = (uint16_t)(len_ + 2u);
+  uint16_t crc = head_crc_;
+  uint16_t diff = 0;
+  uint16_t carried = 0;   // the difference a clean section shows (feed()'s expected_diff_)
+  uint32_t bad = 0;
+  const uint8_t* sec = buf + 8;
+  for (uint8_t i = 0; i < whole; ++i, sec += per) {
+    crc = crc16_inline(crc, sec, body);
+    diff = (uint16_t)(crc ^ (uint16_t)(sec[body] | (sec[body + 1] << 8)));
+    if (diff != 0) {
+      if (diff != carried) bad |= 1u << i;
+      carried = crc16_zeros(diff, per);
+    } else {
+      carried = 0;
+    }
+    crc = crc16_inline(crc, sec + body, 2u);
   }
-  // The state feed() leaves after the last section.
+  whole_bad_ = bad;
+  for (; bad; bad &= bad - 1) ++bad_sections_;
+  // The state feed() leaves after the last section taken.
   garbage_ += 3;  // feed() counts FF FF FD as hunted bytes before the 00 completes the header
   crc_ = crc;
   len_field_ = field;
   declared_ = declared;
-  done_ = declared;
+  done_ = (uint8_t)whole;
+  whole_done_ = (uint8_t)whole;
   header_seen_ = true;
   pos_ = 0;
   whole_ = buf + 8;
-  select((uint8_t)(declared - 1));
-  state_ = S_HUNT;
+  select((uint8_t)(whole - 1));
   for (uint8_t i = 0; i < 4; ++i) window_[i] = 0;
-  return total;
+  if (whole == declared) {
+    state_ = S_HUNT;
+  } else {
+    state_ = S_SECTION;
+    expected_diff_ = crc16_zeros(diff, 2);
+  }
+  return 8 + whole * per;
 }
 
 void FastReplyDecoder::select(uint8_t i) {
-  if (!whole_ || i >= done_) return;
+  if (!whole_ || i >= whole_done_) return;
   cur_ = whole_ + (size_t)i * (len_ + 4u);
-  intact_ = true;
+  intact_ = i >= 32 || !((whole_bad_ >> i) & 1u);
 }
 
 FastReplyDecoder::Event FastReplyDecoder::feed(uint8_t b) {
@@ -129,6 +151,10 @@ FastReplyDecoder::Event FastReplyDecoder::feed(uint8_t b) {
       return NONE;
     case S_SECTION: {
       uint16_t body = (uint16_t)(2 + len_);
+      if (pos_ == 0) {  // after take_whole() took the sections before this one
+        cur_ = section_;
+        whole_ = 0;
+      }
       if (pos_ < body) {
         section_[pos_++] = b;
         if (pos_ == body) crc_at_end_ = crc_;

@@ -41,20 +41,23 @@ class FastReplyDecoder {
   void arm(uint16_t len, uint8_t count);
   // Take one received byte. SECTION: id(), error(), data(), intact() describe it.
   Event feed(uint8_t byte);
-  // Fast path for the expected case: buf[0..n) starts with one whole reply
-  // (the header and every declared section) in which every section's CRC
-  // checks out. Takes it at once and returns its length; then select(i)
-  // for i < sections() describes section i as feed() would have at its
-  // SECTION event. 0 if anything differs (noise before it, a partial reply
-  // pending, a bad header, a section short or corrupt): nothing was taken,
-  // feed() the bytes instead, which attributes the fault.
+  // Fast path for the expected case: buf[0..n) starts with a reply's header
+  // and one or more whole sections (all of them, usually). Takes those at
+  // once and returns how many bytes; then select(i) for i < sections()
+  // describes section i as feed() would have at its SECTION event, intact
+  // or not; clean() says whether every one is. feed() takes the sections
+  // still to come. 0 if anything else (noise before it, no whole section
+  // yet, a bad header): nothing was taken, feed() the bytes instead, which
+  // attributes the fault.
   size_t take_whole(const uint8_t* buf, size_t n);
   void select(uint8_t i);
   // After take_whole(): section i as received (ERR, ID, data), without
   // selecting it; null if there is none.
   const uint8_t* whole_section(uint8_t i) const {
-    return whole_ && i < done_ ? whole_ + (size_t)i * (len_ + 4u) : 0;
+    return whole_ && i < whole_done_ ? whole_ + (size_t)i * (len_ + 4u) : 0;
   }
+  // After take_whole(): every section taken is intact.
+  bool clean() const { return whole_bad_ == 0; }
   // Forget any partial packet.
   void reset();
   // A header has been taken and its packet is not complete.
@@ -97,6 +100,8 @@ class FastReplyDecoder {
   bool intact_;
   uint8_t section_[2 + MAX_FAST_DATA + 2];
   const uint8_t* whole_;  // the sections take_whole() took (valid until the caller's buffer changes)
+  uint32_t whole_bad_;    // bit i: whole_'s section i is corrupt
+  uint8_t whole_done_;    // sections of whole_
   const uint8_t* cur_;    // the section described: section_, or one of whole_'s
   uint32_t garbage_, bad_sections_, malformed_;
 };

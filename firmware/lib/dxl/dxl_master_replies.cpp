@@ -222,7 +222,8 @@ void Master::on_fast(FastReplyDecoder::Event ev, uint32_t now) {
 // by its own section and finish; this does the same without the search.
 // False (nothing done) for anything else.
 bool Master::take_fast_in_order(uint32_t now) {
-  if (!busy_ || !tx_complete_ || cur_ != 0 || fast_dec_.sections() != n_ || n_ == 0) return false;
+  if (!busy_ || !tx_complete_ || cur_ != 0 || fast_dec_.sections() != n_ || n_ == 0 || !fast_dec_.clean())
+    return false;
   for (uint8_t i = 0; i < n_; ++i) {
     const uint8_t* sec = fast_dec_.whole_section(i);
     if (!sec || early_[i] || replies_[i].id != sec[1]) return false;
