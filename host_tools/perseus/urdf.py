@@ -93,7 +93,8 @@ def urdf_text(params=None, name="perseus_arm"):
     g = arm_bodies.gripper_joint(p)
     limits = [(j.name, math.radians(j.lower_deg), math.radians(j.upper_deg)) for j in p.joints]
     limits.append((g.name, g.lower_rad, g.upper_rad))
-    for (parent, child, xyz), (name, lower, upper), ax in zip(joint_origins(p), limits, JOINT_AXES):
+    axes = (AXIS,) * len(p.joints) + (g.axis,)    # the horn's axis as the body description has it
+    for (parent, child, xyz), (name, lower, upper), ax in zip(joint_origins(p), limits, axes):
         origin = " ".join(_f(v) for v in xyz)
         axis = " ".join(_f(v) for v in ax)
         out.append(f'  <joint name="{name}" type="revolute">\n'

@@ -1,5 +1,7 @@
 """Issue 24 §6: one description of the arm (the URDF and the MuJoCo model from
 one builder) and one run-log reader (strict, clear errors) for every tool."""
+import math
+
 import mujoco
 import numpy as np
 import pytest
@@ -7,7 +9,7 @@ import pytest
 from perseus import urdf
 from perseus.dynamics import bodies
 from perseus.dynamics.model import SCENARIOS, build_model
-from perseus.dynamics.params import load_params
+from perseus.dynamics.params import load_params, with_values
 
 
 def _urdf_in_mujoco():
@@ -39,6 +41,53 @@ def test_urdf_masses_and_inertias_equal_the_model(scenario):
     p = load_params()
     assert u.body("base").mass[0] == p.base.mass_kg
     assert u.body("link3").inertia.max() == pytest.approx(p.arm.links[2].inertia_kgm2)
+
+
+
+def test_the_urdf_arm_weighs_the_links_plus_the_gripper_token_at_the_tip():
+    # at zero angles every frame lies along +y: link i's joint at the mount offset plus the
+    # lengths before it, its centre of mass com_offset further; the gripper's token mass sits
+    # at the tip, on the horn's axis (it must not move the arm's centre of mass elsewhere)
+    p = load_params()
+    u = _urdf_in_mujoco()
+    d = mujoco.MjData(u)
+    mujoco.mj_forward(u, d)
+    y, mass, moment = p.base.mount_offset_m + p.arm.root_offset_m, 0.0, 0.0
+    for link in p.arm.links:
+        mass += link.mass_kg
+        moment += link.mass_kg * (y + link.com_offset_m)
+        y += link.length_m
+    mass += bodies.GRIP_TOKEN_MASS_KG
+    moment += bodies.GRIP_TOKEN_MASS_KG * y
+    arm = u.body("link1").id
+    assert d.subtree_com[arm] == pytest.approx([0.0, moment / mass, 0.0], abs=1e-12)
+    assert u.body_subtreemass[arm] == pytest.approx(mass, rel=1e-12)
+
+
+def test_the_urdf_gripper_turns_about_the_last_links_axis_as_tf_says():
+    # GRIP turns the gripper frame about link3's +y (bodies.gripper_joint), and the /tf
+    # rotation the exporter and the live server send for it (urdf.frame_rotations) is that turn
+    u = _urdf_in_mujoco()
+    j = u.joint("GRIP")
+    assert list(u.jnt_axis[j.id]) == [0.0, 1.0, 0.0]
+    d = mujoco.MjData(u)
+    th = 0.7
+    d.qpos[u.jnt_qposadr[j.id]] = th
+    mujoco.mj_kinematics(u, d)
+    rel = np.empty(4)
+    mujoco.mju_negQuat(rel, d.xquat[u.body("link3").id])
+    mujoco.mju_mulQuat(rel, rel, d.xquat[u.body("gripper").id])
+    x, y, z, w = urdf.frame_rotations([0.0, 0.0, 0.0, th])[3]
+    assert list(rel) == pytest.approx([math.cos(th / 2), 0.0, math.sin(th / 2), 0.0], abs=1e-12)
+    assert list(rel) == pytest.approx([w, x, y, z], abs=1e-12)
+
+
+def test_a_urdf_of_other_parameters_has_their_gripper_tip_and_limits():
+    # the gripper joint follows the parameters given, not params.json's
+    p = with_values({"arm.links.2.length_m": 0.31, "gripper.closed_deg": 60.0})
+    u = mujoco.MjModel.from_xml_string(urdf.urdf_text(p))
+    assert list(u.body("gripper").pos) == pytest.approx([0.0, 0.31, 0.0], abs=1e-12)
+    assert list(u.jnt_range[u.joint("GRIP").id]) == pytest.approx([0.0, math.radians(60.0)], abs=1e-12)
 
 
 # --- one run-log reader --------------------------------------------------------------
