@@ -12,11 +12,14 @@ from perseus.cli import arm
 from perseus.cli.arm import split_host
 
 
-@pytest.mark.parametrize("text", ["arm:0", "arm:65536", "arm:http", "arm:"])
-def test_a_bad_host_port_is_refused_naming_it(text):
+# the port is what follows the last colon; 65537 and up are refused as 65536 is
+@pytest.mark.parametrize("text,port", [("arm:0", "0"), ("arm:65536", "65536"), ("arm:65537", "65537"),
+                                       ("arm:99999", "99999"), ("arm:http", "http"), ("arm:", ""),
+                                       ("arm:7777:x", "x")])
+def test_a_bad_host_port_is_refused_naming_it(text, port):
     with pytest.raises(arm.UsageError) as e:
         split_host(text)
-    assert str(e.value) == "--host: port %r is not a number 1-65535" % text.split(":")[1]
+    assert str(e.value) == "--host: port %r is not a number 1-65535" % port
 
 
 def test_host_port_parts():
