@@ -68,13 +68,20 @@ Subprocess
 SDK helper
 ----------
     port, packet = sdk_port(chain, baud=1000000)   opened dynamixel_sdk
-  PortHandler + Protocol 2.0 PacketHandler, closed at teardown (reply
-  time-out raised from 2 x 16 ms to 2 x 50 ms for loaded machines).
+  PortHandler + Protocol 2.0 PacketHandler, closed at teardown. The SDK waits
+  for a status packet 2 x 16 ms (its USB latency timer) + 2 ms + the reply's
+  wire time; here REPLY_WAIT_MS (1 s) instead, for loaded machines (a read
+  that is answered returns as soon as the reply is in). A check that no reply
+  comes waits the whole window, so it runs inside
+      with port.silence():      SILENCE_WAIT_MS (100 ms)
+  and, when part of the reply does come (a section lost from a Fast Sync
+  Read), calls chain.wait_idle() before it reads the record.
   Note: dynamixel_sdk 4.1.0 (Python) sends packets unstuffed (its
   addStuffing rebinds a local list); the emulator, like the real part,
   accepts FF FF FD xx with xx != FD in a body as data.
 """
 
+import contextlib
 import os
 import sys
 
@@ -119,20 +126,50 @@ def emulator_process(tmp_path):
         r.stop()
 
 
+# The wait for a status packet that should come. Beside two CPU-bound jobs on
+# the 2-core test machine a read's round trip to the emulator thread takes up
+# to tens of ms (p99 38 ms, worst 56 ms of 3000 reads) and once took more
+# than the 102 ms the SDK waited; an answered read does not wait the window
+# out, so a generous one costs nothing.
+REPLY_WAIT_MS = 1000.0
+# A check that nothing answers (a dropped reply, a removed ID, the wrong baud)
+# waits this long; nothing late can make such a check fail.
+SILENCE_WAIT_MS = 100.0
+
+
+def _sdk_port_class():
+    from dynamixel_sdk import PortHandler
+
+    class SdkPort(PortHandler):
+        """dynamixel_sdk's PortHandler waiting wait_ms + the reply's wire time for a status packet."""
+
+        def __init__(self, device):
+            super().__init__(device)
+            self.wait_ms = REPLY_WAIT_MS
+
+        def setPacketTimeout(self, packet_length):
+            self.setPacketTimeoutMillis(self.tx_time_per_byte * packet_length + self.wait_ms)
+
+        @contextlib.contextmanager
+        def silence(self):
+            """Waits of SILENCE_WAIT_MS inside: for calls that expect no (or not all the) reply."""
+            saved, self.wait_ms = self.wait_ms, SILENCE_WAIT_MS
+            try:
+                yield self
+            finally:
+                self.wait_ms = saved
+    return SdkPort
+
+
 @pytest.fixture
 def sdk_port():
-    """Factory: (PortHandler, PacketHandler) of dynamixel_sdk opened on a chain's pty."""
-    import dynamixel_sdk.port_handler as sdk_port_module
-    from dynamixel_sdk import PacketHandler, PortHandler
-    # The SDK waits 2 x 16 ms (USB latency timer) + wire time for a reply; on a
-    # loaded 2-core test machine the emulator thread can be scheduled later
-    # than that, so give replies 2 x 50 ms.
-    saved = sdk_port_module.LATENCY_TIMER
-    sdk_port_module.LATENCY_TIMER = 50
+    """Factory: (SdkPort, PacketHandler) of dynamixel_sdk opened on a chain's pty."""
+    from dynamixel_sdk import PacketHandler
+    port_class = _sdk_port_class()
     ports = []
 
     def open_port(chain, baud=1000000):
-        port = PortHandler(chain.device)
+        port = port_class(chain.device)
         if not port.openPort():
             raise RuntimeError("cannot open %s" % chain.device)
         if not port.setBaudRate(baud):
@@ -140,7 +177,6 @@ def sdk_port():
         ports.append(port)
         return port, PacketHandler(2.0)
     yield open_port
-    sdk_port_module.LATENCY_TIMER = saved
     for p in ports:
         try:
             p.closePort()

@@ -48,7 +48,8 @@ def test_ping_model_number_and_firmware(chain4):
     chain, port, pk = chain4
     for i in (1, 2, 3, 4):
         assert ok(pk.ping(port, i)) == 1010
-    assert pk.ping(port, 5)[1] == COMM_RX_TIMEOUT  # nobody there: silence
+    with port.silence():
+        assert pk.ping(port, 5)[1] == COMM_RX_TIMEOUT  # nobody there: silence
     assert ok(pk.read2ByteTxRx(port, 3, ADDR["model_number"])) == 1010
 
 
@@ -126,8 +127,9 @@ def test_reg_write_then_action(chain4):
     assert comm == COMM_SUCCESS and rx[8] == pr.ERR_INSTRUCTION
 
 
-def _set_timeout(port, ms=50):
-    port.setPacketTimeoutMillis(ms)
+def _set_timeout(port, ms=None):
+    """The status wait of a packet sent by hand: the port's (conftest's SdkPort) unless ms."""
+    port.setPacketTimeoutMillis(port.wait_ms if ms is None else ms)
     return True
 
 
@@ -237,7 +239,9 @@ def test_fast_sync_read_lost_or_corrupt_section(chain4):
     assert [c for *_, c in secs] == [True, True, False, True]
     assert chain.record.replies[-2]["fate"] == "corrupted"
     chain.drop_replies(2, 1)
-    assert sr.fastSyncRead() in (COMM_RX_TIMEOUT, COMM_RX_CORRUPT)
+    with port.silence():
+        assert sr.fastSyncRead() in (COMM_RX_TIMEOUT, COMM_RX_CORRUPT)
+    assert chain.wait_idle()          # the sections after the lost one may still be on their way
     assert [r["fate"] for r in chain.record.replies[-4:]] == ["sent", "dropped", "sent", "sent"]
     # nothing broken is left behind: the next read is whole
     assert sr.fastSyncRead() == COMM_SUCCESS
@@ -253,7 +257,9 @@ def test_fast_sync_read_needs_firmware_45(chain4):
     sr = GroupSyncRead(port, pk, ADDR["present"], 4)
     for i in (1, 2, 3):
         sr.addParam(i)
-    assert sr.fastSyncRead() != COMM_SUCCESS
+    with port.silence():
+        assert sr.fastSyncRead() != COMM_SUCCESS
+    assert chain.wait_idle()          # ID 3's section may still be on its way
     assert [r["id"] for r in chain.record.replies[-2:]] == [1, 3]
     assert any(e["kind"] == "unsupported" and e["id"] == 2 for e in chain.record.events[-3:])
     assert sr.txRxPacket() == COMM_SUCCESS  # plain Sync Read still works
@@ -390,7 +396,8 @@ def test_status_return_level(chain4):
     assert ok(pk.read1ByteTxRx(port, 1, ADDR["led"])) == 1   # reads still answered
     assert len(chain.record.replies) == n + 1                   # the write was not
     pk.write1ByteTxOnly(port, 1, ADDR["srl"], 0)
-    assert pk.read1ByteTxRx(port, 1, ADDR["led"])[1] == COMM_RX_TIMEOUT
+    with port.silence():
+        assert pk.read1ByteTxRx(port, 1, ADDR["led"])[1] == COMM_RX_TIMEOUT
     assert ok(pk.ping(port, 1)) == 1010                         # ping always
 
 
@@ -398,7 +405,8 @@ def test_id_change_takes_effect_after_the_reply(chain4):
     chain, port, pk = chain4
     ok(pk.write1ByteTxRx(port, 4, ADDR["id"], 9))     # reply still comes from id 4
     assert chain.record.replies[-1]["id"] == 4
-    assert pk.ping(port, 4)[1] == COMM_RX_TIMEOUT
+    with port.silence():
+        assert pk.ping(port, 4)[1] == COMM_RX_TIMEOUT
     assert ok(pk.ping(port, 9)) == 1010
     assert chain.ids == (1, 2, 3, 9)
 
@@ -616,12 +624,14 @@ def test_baud_change_and_line_speed_check(emulator, sdk_port):
     port, pk = sdk_port(chain, 57600)
     assert ok(pk.ping(port, 1)) == 1010
     ok(pk.write1ByteTxRx(port, 1, ADDR["baud"], 3))    # answered at the old baud
-    assert pk.ping(port, 1)[1] == COMM_RX_TIMEOUT       # now deaf at 57600
+    with port.silence():
+        assert pk.ping(port, 1)[1] == COMM_RX_TIMEOUT   # now deaf at 57600
     assert ok(pk.ping(port, 2)) == 1010                 # id 2 still at 57600
     assert chain.record.events_of("baud_mismatch")
     assert port.setBaudRate(1000000)
     assert ok(pk.ping(port, 1)) == 1010
-    assert pk.ping(port, 2)[1] == COMM_RX_TIMEOUT
+    with port.silence():
+        assert pk.ping(port, 2)[1] == COMM_RX_TIMEOUT
 
 
 def test_4_5_mbps_line_speed_is_read_with_termios2(emulator):
@@ -688,8 +698,9 @@ def test_no_bus_timing_answers_at_once(emulator):
 def test_fault_drop_replies(chain4):
     chain, port, pk = chain4
     chain.drop_replies(2, 2)
-    assert pk.ping(port, 2)[1] == COMM_RX_TIMEOUT
-    assert pk.ping(port, 2)[1] == COMM_RX_TIMEOUT
+    with port.silence():
+        assert pk.ping(port, 2)[1] == COMM_RX_TIMEOUT
+        assert pk.ping(port, 2)[1] == COMM_RX_TIMEOUT
     assert ok(pk.ping(port, 2)) == 1010
     assert [r["fate"] for r in chain.record.replies[-3:]] == ["dropped", "dropped", "sent"]
 
@@ -728,7 +739,8 @@ def test_fault_latency(emulator, sdk_port):
 def test_fault_remove_and_restore(chain4):
     chain, port, pk = chain4
     chain.remove(4)
-    assert pk.ping(port, 4)[1] == COMM_RX_TIMEOUT
+    with port.silence():
+        assert pk.ping(port, 4)[1] == COMM_RX_TIMEOUT
     found, _ = pk.broadcastPing(port)
     assert sorted(found) == [1, 2, 3]
     chain.restore(4)
