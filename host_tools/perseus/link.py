@@ -113,7 +113,8 @@ def split_host(text, default_port=DEFAULT_TCP_PORT):
     """HOST[:PORT] as (host, port); ValueError naming a bad port."""
     if ":" in text:
         host, port = text.rsplit(":", 1)
-        if not port.isdigit() or not 0 < int(port) < 65536:
+        # "²".isdigit() holds and int("²") raises: digits are ASCII ones
+        if not (port.isascii() and port.isdigit()) or not 0 < int(port) < 65536:
             raise ValueError("--host: port %r is not a number 1-65535" % port)
         return host, int(port)
     return text, default_port

@@ -15,7 +15,7 @@ from perseus.cli.arm import split_host
 # the port is what follows the last colon; 65537 and up are refused as 65536 is
 @pytest.mark.parametrize("text,port", [("arm:0", "0"), ("arm:65536", "65536"), ("arm:65537", "65537"),
                                        ("arm:99999", "99999"), ("arm:http", "http"), ("arm:", ""),
-                                       ("arm:7777:x", "x")])
+                                       ("arm:7777:x", "x"), ("arm:\u00b2", "\u00b2"), ("arm:\u0663", "\u0663")])
 def test_a_bad_host_port_is_refused_naming_it(text, port):
     with pytest.raises(arm.UsageError) as e:
         split_host(text)
