@@ -100,7 +100,8 @@ def test_emulator_process_handle_api(emulator_process, sdk_port):
     a.write("led", 1)
     assert a.read("led") == 1 and a["led"] == 1
     chain.remove(3)
-    assert pk.ping(port, 3)[1] == COMM_RX_TIMEOUT
+    with port.silence():
+        assert pk.ping(port, 3)[1] == COMM_RX_TIMEOUT
     chain.restore(3)
     assert pk.ping(port, 3)[1] == COMM_SUCCESS
     with pytest.raises(Exception) as e:
