@@ -199,9 +199,39 @@ TEST(StatusFastPath, RefusesWhatFeedMustJudge) {
   Bytes ff = good;
   ff.insert(ff.begin(), 0xFF);
   expect_refused(ff, "a stray FF before the header");
-  // FF FF FD in the parameters is stuffed on the wire: left to feed()
+  // FF FF FD in the parameters is stuffed on the wire: taken whole (StuffedPacketTakenWholeAsFeedWould);
+  // a stuffing byte missing, or a header inside the parameters, left to feed() to name
   Bytes stuffed = status(5, 0, {0xFF, 0xFF, 0xFD, 0x01});
-  expect_refused(stuffed, "stuffed parameters");
+  Bytes unstuffed = stuffed;
+  unstuffed.erase(unstuffed.begin() + 12);   // the FD after FF FF FD at 9..11 (error byte at 8)
+  ASSERT_EQ(0xFD, unstuffed[11]);
+  unstuffed[5] = (uint8_t)(unstuffed[5] - 1);   // the length field without the stuffing byte
+  uint16_t c = ref_crc(unstuffed, unstuffed.size() - 2);
+  unstuffed[unstuffed.size() - 2] = (uint8_t)(c & 0xFF);
+  unstuffed[unstuffed.size() - 1] = (uint8_t)(c >> 8);
+  expect_refused(unstuffed, "FF FF FD without its stuffing byte");
+}
+
+// A reply whose feedback holds FF FF FD (velocity -1, position xxFD: one Sync Read
+// cycle in 256 while an actuator turns back) is taken whole, as feed() decodes it.
+TEST(StatusFastPath, StuffedPacketTakenWholeAsFeedWould) {
+  const std::vector<std::vector<uint8_t>> params = {
+      {0xFF, 0xFF, 0xFF, 0xFF, 0xFD, 0x07, 0x00, 0x00},   // velocity -1, position 0x7FD
+      {0xFF, 0xFF, 0xFD, 0xFF, 0xFF, 0xFD, 0x00, 0x00},   // two patterns
+      {0xFF, 0xFF, 0xFD, 0xFD, 0x01, 0x02, 0x03, 0x04},   // a real FD after the pattern
+      {0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0xFF, 0xFF},   // the pattern across the last byte and the CRC: none
+  };
+  for (size_t k = 0; k < params.size(); ++k) {
+    Bytes b = status(2, 0, params[k]);
+    Bytes two = b;
+    Bytes next = goal_reply(3);
+    two.insert(two.end(), next.begin(), next.end());
+    dxl::StatusDecoder d, twin;
+    ASSERT_EQ(b.size(), d.take_whole(two.data(), two.size())) << "case " << k;
+    EXPECT_EQ(feed_all(twin, two, 0, b.size()), "P(" + packet_of(d) + ")") << "case " << k;
+    EXPECT_EQ(state_of(twin), state_of(d)) << "case " << k;
+    EXPECT_EQ(params[k], Bytes(d.packet().params, d.packet().params + d.packet().param_len)) << "case " << k;
+  }
 }
 
 TEST(StatusFastPath, NothingTakenWhileAPacketIsHalfFed) {

@@ -228,23 +228,54 @@ size_t StatusDecoder::take_whole(const uint8_t* buf, size_t n) {
   if (!is_unicast_id(id) || len < 4 || len > MAX_LEN_FIELD || buf[7] != STATUS) return 0;
   const size_t total = 7u + len;
   if (total > n) return 0;
-  const uint16_t params = (uint16_t)(len - 4);  // error byte and CRC aside
-  if (params > MAX_REPLY_DATA) return 0;
-  // FF FF FD inside error + parameters means stuffing (or a cut): the slow path
+  const uint16_t region = (uint16_t)(len - 3);  // error byte and (stuffed) parameters
   const uint8_t* body = buf + 8;
+  const uint16_t rx = (uint16_t)(buf[total - 2] | (buf[total - 1] << 8));
   uint16_t crc = crc16(0, buf, 8);
-  if (!crc16_body(&crc, body, 1u + params)) return 0;
-  if (crc != (uint16_t)(buf[total - 2] | (buf[total - 1] << 8))) return 0;
+  if (region - 1u <= MAX_REPLY_DATA && crc16_body(&crc, body, region)) {
+    if (crc != rx) return 0;
+    copy_small(params_, body + 1, region - 1u);  // the feedback of every cycle: no memcpy call
+    error_ = body[0];
+    param_len_ = (uint16_t)(region - 1u);
+  } else {
+    // FF FF FD inside: stuffing (the CRC covers the bytes as sent), or a fault feed() names
+    if (crc16(crc, body, region) != rx || !take_stuffed(body, region)) return 0;
+  }
   for (int i = 0; i < 4; ++i) head_[i + 4] = buf[i + 4];
-  copy_small(params_, body + 1, params);  // the feedback of every cycle: no memcpy call
-  error_ = body[0];
-  param_len_ = params;
   packet_.id = id;
   packet_.error = error_;
   packet_.params = params_;
-  packet_.param_len = params;
+  packet_.param_len = param_len_;
   ++packets_;
   return total;
+}
+
+// The error byte and parameters of a stuffed region, as body() takes them
+// byte by byte: after FF FF FD the next byte is the stuffing FD, dropped, and
+// starts no new pattern. False where body() would fail (bad stuffing, a
+// header inside, too many parameters): feed() then names the fault.
+bool StatusDecoder::take_stuffed(const uint8_t* region, uint16_t n) {
+  uint8_t p1 = 0, p2 = 0;
+  bool pending = false;
+  uint16_t k = 0;
+  for (uint16_t i = 0; i < n; ++i) {
+    const uint8_t b = region[i];
+    if (pending) {
+      if (b != 0xFD) return false;
+      pending = false;
+      p1 = p2 = 0;
+      continue;
+    }
+    if (i == 0) error_ = b;
+    else if (k >= MAX_REPLY_DATA) return false;
+    else params_[k++] = b;
+    if (b == 0xFD && p1 == 0xFF && p2 == 0xFF) pending = true;
+    p2 = p1;
+    p1 = b;
+  }
+  if (pending) return false;  // the region ends on FF FF FD without its stuffing byte
+  param_len_ = k;
+  return true;
 }
 
 void set_expected_status(ExpectedStatus* e, uint8_t id, uint16_t params) {

@@ -47,10 +47,11 @@ class StatusDecoder {
   // Take one received byte; PACKET: packet() is valid until the next feed().
   Event feed(uint8_t byte);
   // Fast path for the expected case: buf[0..n) starts with one whole,
-  // unstuffed, intact status packet and nothing partial is pending. Takes
-  // it at once (as feed() would byte by byte, ending in PACKET) and returns
-  // its length; 0 if anything differs (noise, a partial packet, stuffing, a
-  // bad field or CRC), and then nothing was taken: feed() the bytes instead.
+  // intact status packet (stuffed or not) and nothing partial is pending.
+  // Takes it at once (as feed() would byte by byte, ending in PACKET) and
+  // returns its length; 0 if anything differs (noise, a partial packet, bad
+  // stuffing, a bad field or CRC), and then nothing was taken: feed() the
+  // bytes instead.
   size_t take_whole(const uint8_t* buf, size_t n);
   // The last complete packet.
   const StatusPacket& packet() const { return packet_; }
@@ -81,6 +82,7 @@ class StatusDecoder {
   void track(uint8_t b);
   Event fail(Event ev, Fault why, const uint8_t* tail, size_t n);
   Event body(uint8_t b);
+  bool take_stuffed(const uint8_t* region, uint16_t n);
 
   State state_;
   uint8_t head_[8];      // FF FF FD 00 ID LEN_L LEN_H INST as received
