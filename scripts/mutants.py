@@ -16,8 +16,8 @@ since that commit; then a seeded sample of N per library (-n, 0 = all;
 random.Random(SEED) orders them, and the first N that compile to new code
 are judged, so the same seed, tree and tool versions give the same mutants).
 
-Each mutant is applied to a copy of the tree (OUT/src: firmware/ and
-host_tools/ copied, the rest linked), never to the work tree:
+Each mutant is applied to a copy of the tree (OUT/src: firmware/,
+host_tools/ and tests_native/ copied, the rest linked), never to the work tree:
 
   C++     the copy has its own build directory (OUT/native, RelWithDebInfo
           as make native); a mutant recompiles its one object, and the
@@ -166,12 +166,16 @@ def sync_tree(a, b):
 
 
 def prepare_copy(out):
-    """OUT/src: firmware/ and host_tools/ copied (mutants go there), the rest linked."""
+    """OUT/src: firmware/ and host_tools/ copied (mutants go there), tests_native/ too (a test
+    edited while mutants run must not reach their builds half-written), the rest linked."""
     src = os.path.join(out, "src")
     os.makedirs(src, exist_ok=True)
-    for name in ("firmware", "host_tools"):
-        sync_tree(os.path.join(TOP, name), os.path.join(src, name))
-    for name in ("CMakeLists.txt", "Makefile", "README.md", "platformio.ini", "tests_native", "tests_hil_sim",
+    for name in ("firmware", "host_tools", "tests_native"):
+        link = os.path.join(src, name)
+        if os.path.islink(link):      # an OUT/ made when tests_native/ was linked
+            os.remove(link)
+        sync_tree(os.path.join(TOP, name), link)
+    for name in ("CMakeLists.txt", "Makefile", "README.md", "platformio.ini", "tests_hil_sim",
                  "scripts", "pytest.ini", "requirements.txt", "docs", "tools", "pyproject.toml", ".gitignore",
                  ".ci"):
         link = os.path.join(src, name)
