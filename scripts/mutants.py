@@ -612,7 +612,10 @@ def rejudge_mutants(report_path):
             m = Mutant(r["path"], r["key"], r["line"], r["before"], r["after"])
             full = os.path.join(TOP, r["path"])
             orig = open(full).readlines() if os.path.exists(full) else []
-            i = relocate(orig, r["line"], r["before"]) if r["before"] != "\n" else None
+            if r["before"] != "\n":
+                i = relocate(orig, r["line"], r["before"])
+            else:   # a blank line has no text to find again: the same line, if still blank
+                i = r["line"] - 1 if 0 < r["line"] <= len(orig) and orig[r["line"] - 1] == "\n" else None
             if i is not None:
                 k = max(1, r["before"].count("\n"))
                 after = "" if r["after"] == "(line removed)\n" else r["after"]

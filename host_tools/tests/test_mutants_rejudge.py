@@ -49,6 +49,22 @@ def test_only_the_survivors_come_back_as_todays_file_mutated(tmp_path, monkeypat
     assert ms[1].text is None                                   # gone: judged as survived
 
 
+def test_a_mutant_of_a_blank_line_comes_back_at_that_line_while_it_is_blank(tmp_path, monkeypatch):
+    # universalmutator puts a statement where a line was blank: no text to find again
+    tree = tmp_path / "tree"
+    (tree / "pkg").mkdir(parents=True)
+    (tree / "pkg" / "m.cpp").write_text("int f() {\n  g();\n\n}\n")
+    monkeypatch.setattr(mutants, "TOP", str(tree))
+    rows = [{"key": "pkg/m.cpp#u1", "path": "pkg/m.cpp", "line": 3, "status": "survived",
+             "before": "\n", "after": "  return 1;\n"},
+            {"key": "pkg/m.cpp#u2", "path": "pkg/m.cpp", "line": 2, "status": "survived",
+             "before": "\n", "after": "  return 2;\n"}]       # line 2 is no longer blank
+    _, by_lib = mutants.rejudge_mutants(_report(tmp_path, rows, {"killed": 0, "timeout": 0, "survived": 2}))
+    _, ms = by_lib["host_tools/perseus"]
+    assert ms[0].line == 3 and ms[0].text == "int f() {\n  g();\n  return 1;\n}\n"
+    assert ms[1].text is None
+
+
 def test_the_score_is_the_earlier_samples_with_the_new_verdicts():
     ms = []
     for status, n in (("killed", 28), ("timeout", 2), ("equivalent", 8), ("survived", 2)):
