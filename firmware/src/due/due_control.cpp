@@ -20,6 +20,30 @@ const uint32_t kCyccntena = 1u << 0;
 
 const uint32_t kTimerTicksPerUs = 42;  // TIMER_CLOCK1 = MCK / 2 at 84 MHz
 
+// The microsecond clock (due_now_us): the cycle counter carried into a
+// 32-bit count of microseconds, which wraps as micros() does. The core's
+// micros() reads SysTick twice over with the tick count and took ~150
+// cycles a call at the cost model's high bound, four times a control cycle;
+// this takes ~30. SysTick's hook carries it every millisecond, so the
+// counter (51 s a lap) never laps between two carries.
+volatile bool g_clock_on = false;
+volatile uint32_t g_clock_cyc = 0;  // CYCCNT at the last carry
+volatile uint32_t g_clock_us = 0;   // the clock at g_clock_cyc
+volatile uint32_t g_clock_rem = 0;  // cycles past the last whole microsecond
+uint32_t g_cycles_per_us = 84;
+
+// The caller holds interrupts off (or is SysTick, the clock's only pre-emptor).
+inline uint32_t clock_carry() {
+  uint32_t c = *kDwtCyccnt;
+  uint32_t d = c - g_clock_cyc + g_clock_rem;
+  uint32_t q = d / g_cycles_per_us;
+  g_clock_rem = d - q * g_cycles_per_us;
+  g_clock_cyc = c;
+  uint32_t us = g_clock_us + q;
+  g_clock_us = us;
+  return us;
+}
+
 volatile DueCycleFn g_fn = 0;
 void* volatile g_ctx = 0;
 volatile bool g_running = false;
@@ -56,6 +80,14 @@ void due_control_prepare() {
   *kDemcr |= kTrcena;
   *kDwtCyccnt = 0;
   *kDwtCtrl |= kCyccntena;
+  // the clock goes on from micros()'s value: no jump for a caller before and after
+  __disable_irq();
+  g_cycles_per_us = SystemCoreClock / 1000000u;
+  g_clock_us = micros();
+  g_clock_cyc = *kDwtCyccnt;
+  g_clock_rem = 0;
+  g_clock_on = true;
+  __enable_irq();
 #if DUE_CYCLE_PIN >= 0
   pinMode(DUE_CYCLE_PIN, OUTPUT);
   digitalWrite(DUE_CYCLE_PIN, LOW);
@@ -110,7 +142,21 @@ bool due_reset_by_watchdog() {
   return type == 2u;  // 0 power-up, 1 backup, 2 watchdog, 3 software, 4 NRST pin
 }
 
-uint32_t due_now_us() { return micros(); }
+uint32_t due_now_us() {
+  if (!g_clock_on) return micros();
+  uint32_t primask = __get_PRIMASK();
+  __disable_irq();
+  uint32_t us = clock_carry();
+  __set_PRIMASK(primask);
+  return us;
+}
+
+// SysTick (the core's SysTick_Handler calls this hook first; 0: it goes on
+// with its own tick).
+extern "C" int sysTickHook(void) {
+  if (g_clock_on) clock_carry();
+  return 0;
+}
 uint32_t due_now_ms() { return millis(); }
 
 // The control interrupt. Reading TC_SR acknowledges the compare; a late

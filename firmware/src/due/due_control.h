@@ -35,8 +35,9 @@ void due_sleep();
 // True if the last reset came from the watchdog (a hung loop).
 bool due_reset_by_watchdog();
 
-// The core's clock: SysTick-based, right inside the control interrupt too
-// because SysTick has the higher priority (see due_config.h).
+// Microseconds: the cycle counter's, carried by SysTick (the core's micros()
+// before due_control_prepare()); right in any context. Milliseconds: the
+// core's millis(), SysTick's count.
 uint32_t due_now_us();
 uint32_t due_now_ms();
 
