@@ -612,12 +612,15 @@ def rejudge_mutants(report_path):
             m = Mutant(r["path"], r["key"], r["line"], r["before"], r["after"])
             full = os.path.join(TOP, r["path"])
             orig = open(full).readlines() if os.path.exists(full) else []
+            k = max(1, r["before"].count("\n"))
             if r["before"] != "\n":
                 i = relocate(orig, r["line"], r["before"])
-            else:   # a blank line has no text to find again: the same line, if still blank
-                i = r["line"] - 1 if 0 < r["line"] <= len(orig) and orig[r["line"] - 1] == "\n" else None
+            else:
+                # a line inserted (or put where a line was blank: the same behaviour) has no
+                # text to find again: inserted again before the same line
+                i = r["line"] - 1 if 0 < r["line"] <= len(orig) + 1 else None
+                k = 0
             if i is not None:
-                k = max(1, r["before"].count("\n"))
                 after = "" if r["after"] == "(line removed)\n" else r["after"]
                 m.line, m.text = i + 1, "".join(orig[:i]) + after + "".join(orig[i + k:])
             ms.append(m)

@@ -49,19 +49,20 @@ def test_only_the_survivors_come_back_as_todays_file_mutated(tmp_path, monkeypat
     assert ms[1].text is None                                   # gone: judged as survived
 
 
-def test_a_mutant_of_a_blank_line_comes_back_at_that_line_while_it_is_blank(tmp_path, monkeypatch):
-    # universalmutator puts a statement where a line was blank: no text to find again
+def test_an_inserted_line_comes_back_inserted_at_its_line(tmp_path, monkeypatch):
+    # universalmutator inserts a statement (difflib: nothing before it, recorded as "\n"); putting
+    # it where a blank line was behaves the same
     tree = tmp_path / "tree"
     (tree / "pkg").mkdir(parents=True)
     (tree / "pkg" / "m.cpp").write_text("int f() {\n  g();\n\n}\n")
     monkeypatch.setattr(mutants, "TOP", str(tree))
-    rows = [{"key": "pkg/m.cpp#u1", "path": "pkg/m.cpp", "line": 3, "status": "survived",
+    rows = [{"key": "pkg/m.cpp#u1", "path": "pkg/m.cpp", "line": 4, "status": "survived",
              "before": "\n", "after": "  return 1;\n"},
-            {"key": "pkg/m.cpp#u2", "path": "pkg/m.cpp", "line": 2, "status": "survived",
-             "before": "\n", "after": "  return 2;\n"}]       # line 2 is no longer blank
+            {"key": "pkg/m.cpp#u2", "path": "pkg/m.cpp", "line": 9, "status": "survived",
+             "before": "\n", "after": "  return 2;\n"}]       # past the end: the file is shorter now
     _, by_lib = mutants.rejudge_mutants(_report(tmp_path, rows, {"killed": 0, "timeout": 0, "survived": 2}))
     _, ms = by_lib["host_tools/perseus"]
-    assert ms[0].line == 3 and ms[0].text == "int f() {\n  g();\n  return 1;\n}\n"
+    assert ms[0].line == 4 and ms[0].text == "int f() {\n  g();\n\n  return 1;\n}\n"
     assert ms[1].text is None
 
 
