@@ -24,6 +24,7 @@ def test_a_bad_host_port_is_refused_naming_it(text, port):
 
 def test_host_port_parts():
     assert split_host("10.0.0.2:8000") == ("10.0.0.2", 8000)
+    assert split_host("arm:1") == ("arm", 1) and split_host("arm:65535") == ("arm", 65535)   # both ends
     assert split_host("arm.local") == ("arm.local", 7777)
 
 

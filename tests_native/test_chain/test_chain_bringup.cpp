@@ -366,7 +366,9 @@ TEST(ReadBack, EveryCheckedEntryInOneBlock) {
   for (const Check& c : kTorqueOnChecks) EXPECT_EQ(1, in_one(*c.entry)) << c.entry->name;
   for (uint8_t b = 0; b < kVerifyBlockCount; ++b) {
     EXPECT_LE(dxl::STATUS_OVERHEAD + kVerifyBlocks[b].len, DXL_RX_CHUNK);
-    if (b > 0) EXPECT_GE(kVerifyBlocks[b].first, kVerifyBlocks[b - 1].first + kVerifyBlocks[b - 1].len);
+    if (b > 0) {
+      EXPECT_GE(kVerifyBlocks[b].first, kVerifyBlocks[b - 1].first + kVerifyBlocks[b - 1].len);
+    }
   }
 }
 

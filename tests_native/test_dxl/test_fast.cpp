@@ -341,6 +341,42 @@ TEST_F(FastTest, SyncReadAfterFastRead) {
   EXPECT_EQ(10, m.reply(1).value(x::PRESENT_POSITION));
 }
 
+// The steady cycle's reply (every section whole, clean, in list order) is
+// settled at once by the in-order shortcut; anything else goes section by
+// section through on_fast() (FastWhole.SettlesAsFedByteByByte: the same
+// result).
+TEST(FastWhole, ACleanReplyInListOrderIsSettledAtOnce) {
+  struct Case {
+    const char* name;
+    Bytes reply;
+    uint32_t shortcut;
+  };
+  std::vector<Case> cases;
+  cases.push_back(Case{"in order", fast_status(four(2000), 4), 1});
+  {
+    std::vector<FastSection> s = four(7);
+    std::swap(s[1], s[2]);
+    cases.push_back(Case{"two swapped", fast_status(s, 4), 0});
+  }
+  {
+    Bytes b = fast_status(four(7), 4);
+    b[8 + 8 + 3] ^= 0x10;   // section 1's data, heard by us alone
+    cases.push_back(Case{"a corrupt section", b, 0});
+  }
+  for (const Case& c : cases) {
+    FakePort port(1000000);
+    dxl::Master m(port);
+    m.set_return_delay_us(0);
+    ASSERT_TRUE(m.start_fast_sync_read(x::PRESENT_POSITION, IDS4, 4));
+    port.arrive(100, c.reply);
+    port.now = 200;   // the transmission is over and the whole reply is in
+    m.poll();
+    EXPECT_EQ(c.shortcut, m.stats().fast_in_order) << c.name;
+    EXPECT_EQ(c.shortcut == 1, m.all_ok()) << c.name;
+    if (c.shortcut) EXPECT_FALSE(m.busy()) << c.name;
+  }
+}
+
 // A reply taken whole (in one chunk: the in-order shortcut where it applies)
 // settles every slot as the same reply fed a byte per poll does (each section
 // through on_fast()): in order, with servo errors, alerts, IDs out of order,

@@ -210,6 +210,8 @@ TEST(StatusFastPath, RefusesWhatFeedMustJudge) {
   unstuffed[unstuffed.size() - 2] = (uint8_t)(c & 0xFF);
   unstuffed[unstuffed.size() - 1] = (uint8_t)(c >> 8);
   expect_refused(unstuffed, "FF FF FD without its stuffing byte");
+  // one parameter more than the decoder holds: feed() names the overflow
+  expect_refused(status(1, 0, Bytes(dxl::MAX_REPLY_DATA + 1, 0x11)), "more parameters than the buffer holds");
 }
 
 // A reply whose feedback holds FF FF FD (velocity -1, position xxFD: one Sync Read
@@ -301,6 +303,11 @@ TEST(FastSyncFastPath, CorruptSectionsOfAWholeReplyAreJudgedAsFeedWould) {
     wrongid[8 + sec * 8 + 1] = 9;  // an ID byte changed on the wire fails its CRC
     expect_fast_judged_as_feed(wrongid, "wrong ID byte");
   }
+  // every bit of the first CRC field flipped: a difference of FFFF, still a corrupt section
+  Bytes flipped = good;
+  flipped[8 + 6] ^= 0xFF;
+  flipped[8 + 7] ^= 0xFF;
+  expect_fast_judged_as_feed(flipped, "first CRC field inverted");
   // the later actuators heard the corrupt byte too: their CRCs cover it, only its own section fails
   std::vector<FastSection> s;
   for (uint8_t i = 0; i < 4; ++i) s.push_back(FastSection{0, (uint8_t)(i + 1), le32(1500 + i)});
@@ -351,6 +358,74 @@ TEST(FastSyncFastPath, SectionsWholeSoFarAreTakenAndFeedTakesTheRest) {
       EXPECT_EQ(state_of(twin), state_of(d)) << "cut at " << cut;
     }
   }
+}
+
+// After a corruption every later actuator heard (the difference back to zero),
+// a later section whose difference equals what the first one would have
+// carried is corrupt, not clean: what a clean section may show starts again
+// from zero.
+TEST(FastSyncFastPath, ADifferenceBackToZeroCarriesNothingFurther) {
+  Bytes c = fast_reply(1500);           // section 0 corrupt as heard by us alone ...
+  c[8 + 3] ^= 0x20;
+  const uint16_t e0 = (uint16_t)(dxl::crc16(0, c.data(), 8 + 6) ^ (c[8 + 6] | (c[8 + 7] << 8)));
+  ASSERT_NE(0, e0);
+  // ... section 1 recomputed over what it heard (difference zero), section 2's CRC field off by
+  // the difference section 0 would have carried over one section
+  for (size_t sec = 1; sec < 4; ++sec) {
+    uint16_t k = dxl::crc16(0, c.data(), 8 + sec * 8 + 6);
+    if (sec == 2) k ^= dxl::crc16_zeros(e0, 8);
+    c[8 + sec * 8 + 6] = (uint8_t)(k & 0xFF);
+    c[8 + sec * 8 + 7] = (uint8_t)(k >> 8);
+  }
+  expect_fast_judged_as_feed(c, "a difference equal to a stale carry");
+  dxl::FastReplyDecoder d;
+  d.arm(4, 4);
+  ASSERT_EQ(c.size(), d.take_whole(c.data(), c.size()));
+  d.select(2);
+  EXPECT_FALSE(d.intact());
+}
+
+// More sections than the whole path's mask holds: left to feed(), which
+// judges each as it comes.
+TEST(FastSyncFastPath, ThirtyThreeSectionsAreLeftToFeed) {
+  std::vector<FastSection> s;
+  for (uint8_t i = 0; i < 33; ++i) s.push_back(FastSection{0, (uint8_t)(i + 1), le32(100 + i)});
+  Bytes b = fast_status(s, 4);
+  b[8 + 32 * 8 + 3] ^= 0x01;   // the last section corrupt
+  dxl::FastReplyDecoder d, twin;
+  d.arm(4, 40);
+  twin.arm(4, 40);
+  EXPECT_EQ(0u, d.take_whole(b.data(), b.size()));
+  std::string ev = feed_all(d, b, 0, b.size());
+  EXPECT_EQ(feed_all(twin, b, 0, b.size()), ev);
+  EXPECT_NE(std::string::npos, ev.find("S(1,0,1:")) << ev;   // the first one intact
+  EXPECT_EQ(1u, d.bad_sections());
+  // thirty-two are taken whole, each judged on its own
+  s.pop_back();
+  Bytes w = fast_status(s, 4);
+  w[8 + 31 * 8 + 3] ^= 0x01;
+  dxl::FastReplyDecoder e;
+  e.arm(4, 40);
+  ASSERT_EQ(w.size(), e.take_whole(w.data(), w.size()));
+  e.select(0);
+  EXPECT_TRUE(e.intact());
+  e.select(31);
+  EXPECT_FALSE(e.intact());
+}
+
+// select() describes the sections take_whole() took; once feed() has taken
+// over the rest of the reply it changes nothing.
+TEST(FastSyncFastPath, SelectAfterFeedTookOverChangesNothing) {
+  Bytes b = fast_reply(1500);
+  dxl::FastReplyDecoder d;
+  d.arm(4, 4);
+  ASSERT_EQ(8u + 16u, d.take_whole(b.data(), 8 + 16 + 3));   // two sections whole, the third begun
+  std::string ev = feed_all(d, b, 24, b.size());
+  ASSERT_FALSE(ev.empty());
+  const std::string last = section_of(d);
+  d.select(0);
+  EXPECT_EQ(last, section_of(d));
+  EXPECT_EQ(nullptr, d.whole_section(0));
 }
 
 TEST(FastSyncFastPath, RefusesWhatFeedMustJudge) {

@@ -103,7 +103,7 @@ size_t FastReplyDecoder::take_whole(const uint8_t* buf, size_t n) {
 void FastReplyDecoder::select(uint8_t i) {
   if (!whole_ || i >= whole_done_) return;
   cur_ = whole_ + (size_t)i * (len_ + 4u);
-  intact_ = i >= 32 || !((whole_bad_ >> i) & 1u);
+  intact_ = !((whole_bad_ >> i) & 1u);  // i < whole_done_ <= 32
 }
 
 FastReplyDecoder::Event FastReplyDecoder::feed(uint8_t b) {

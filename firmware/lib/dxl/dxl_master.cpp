@@ -56,7 +56,7 @@ void Master::set_timeout_margin_us(uint32_t us) { margin_us_ = us; }
 void Master::reset_stats() {
   stats_.transactions = stats_.bytes_sent = stats_.bytes_received = 0;
   stats_.replies_ok = stats_.timeouts = stats_.crc_errors = stats_.malformed = 0;
-  stats_.servo_errors = stats_.stray_packets = 0;
+  stats_.servo_errors = stats_.stray_packets = stats_.fast_in_order = 0;
 }
 
 // 10 bit times per byte (start, 8 data, stop), rounded up so a deadline is never short.

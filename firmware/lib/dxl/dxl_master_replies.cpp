@@ -231,6 +231,7 @@ bool Master::take_fast_in_order(uint32_t now) {
   const uint16_t len = fast_dec_.data_len();
   const uint8_t* sec = fast_dec_.whole_section(0);
   for (uint8_t i = 0; i < n_; ++i, sec += (size_t)len + 4u) fill_slot(i, sec[1], sec[0], sec + 2, len);
+  ++stats_.fast_in_order;
   cur_ = n_;
   ref_ = now;
   slot_fault_ = REPLY_PENDING;
