@@ -132,3 +132,37 @@ def test_loop_sleeps_when_nothing_is_waiting_and_still_answers_at_once(due):
     assert b"chain=online" in due.console_out
     # 7 bytes in at 115 200 baud (0.6 ms), the reply's ~1 KB out (~90 ms): no sleep held it up
     assert (due.now - t1) / 84e6 < 0.2
+
+
+def test_bytes_typed_from_another_thread_reach_the_console_while_it_runs(due, monkeypatch):
+    # a test talking to a virtual Due that runs in its own thread (test_virtual_due_faults.py):
+    # a UART feed from the other thread re-armed the clock under a running slice, and the run
+    # stopped "for no known reason" about one time in two. The bytes are handed to the UART by
+    # the thread inside run(), between slices, and every line is answered.
+    import threading
+    import time
+    n = 20
+    before = bytes(due.console_out).count(b"ok status")
+    errors, feeders = [], set()
+    feed = due.uart.feed
+
+    def spy(data):
+        feeders.add(threading.current_thread().name)
+        feed(data)
+    monkeypatch.setattr(due.uart, "feed", spy)
+
+    def run():
+        try:
+            due.run(until=lambda d: bytes(d.console_out).count(b"ok status") >= before + n, max_s=60,
+                    max_wall_s=240)
+        except Exception as e:  # reported below, not lost in the thread
+            errors.append(e)
+    t = threading.Thread(target=run, name="virtual-due")
+    t.start()
+    for k in range(n):
+        due.type("status\n")
+        time.sleep(0.01 + (k % 7) * 0.007)   # at every phase of the slices
+    t.join(300)
+    assert not t.is_alive() and not errors, errors
+    assert bytes(due.console_out).count(b"ok status") == before + n
+    assert feeders == {"virtual-due"}, feeders

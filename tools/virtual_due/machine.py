@@ -15,6 +15,7 @@ import bisect
 import ctypes
 import os
 import struct
+import threading
 import time
 
 import unicorn as uc
@@ -70,6 +71,9 @@ class VirtualDue(object):
         self.clock = clock_mod.Clock(mu, self.img, FLASH_BASE, FLASH_SIZE, self.out_dir, bound)
         self.scs = cortex.Scs(self)
         self.console_out = bytearray()
+        self._typed = bytearray()          # type()'s bytes, for the run loop's thread to deliver
+        self._typed_lock = threading.Lock()
+        self._run_thread = None            # the thread inside run(), None outside it
         self.console_echo = console_echo
         self.failure = None
         self.sleep_cycles = 0
@@ -214,8 +218,21 @@ class VirtualDue(object):
             self.console_echo(b)
 
     def type(self, data):
-        """Bytes typed on the console (the host link), delivered at the UART's byte rate."""
-        self.uart.feed(data.encode() if isinstance(data, str) else bytes(data))
+        """Bytes typed on the console (the host link), delivered at the UART's byte rate. Safe
+        from another thread than run()'s: they are handed over between slices (a UART feed from
+        another thread re-armed the clock under a running slice: "stopped for no known reason")."""
+        data = data.encode() if isinstance(data, str) else bytes(data)
+        if self._run_thread in (None, threading.current_thread()):
+            self.uart.feed(data)            # between slices already: at once, as before
+            return
+        with self._typed_lock:
+            self._typed += data
+
+    def _deliver_typed(self):
+        if self._typed:
+            with self._typed_lock:
+                data, self._typed = bytes(self._typed), bytearray()
+            self.uart.feed(data)
 
     def on_exception_entry(self, e):
         self.isr_open[e] = self.now
@@ -307,8 +324,16 @@ class VirtualDue(object):
         t_end = None if max_s is None else self.now + int(max_s * clock_mod.MCK_HZ)
         w_end = None if max_wall_s is None else time.monotonic() + max_wall_s
         start = self.now
+        self._run_thread = threading.current_thread()
+        try:
+            return self._run(until, t_end, w_end, start, poll)
+        finally:
+            self._run_thread = None
+
+    def _run(self, until, t_end, w_end, start, poll):
         mu = self.mu
         while True:
+            self._deliver_typed()
             self._advance()
             if self.failure:
                 raise DueFailure("%s at %.6f s, %s" % (self.failure, self.now / clock_mod.MCK_HZ, self.where()))
