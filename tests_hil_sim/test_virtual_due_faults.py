@@ -164,3 +164,64 @@ def test_the_controller_gone_mid_run_holds_the_arm(tmp_path):
         assert vd.error is None and vd.due.failure is None
     finally:
         vd.close()
+
+
+def _console_status(vd, timeout=20):
+    """`status` typed on the console (the USB link): its reply's lines."""
+    n0 = len(vd.due.console_out)
+    vd.due.type("status\n")
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        out = bytes(vd.due.console_out[n0:]).decode("latin-1")
+        if "ok status" in out:
+            return [line[2:] for line in out.splitlines() if line.startswith("| ")]
+        time.sleep(0.05)
+    where = sorted(vd.due.loop_max_where.items(), key=lambda x: -x[1])[:6]
+    raise AssertionError("no status on the console: %r (longest loop() call %d cycles, in %s)" % (
+        bytes(vd.due.console_out[n0:])[-500:], vd.due.loop_max, where))
+
+
+def _network(lines):
+    return [line.split("network=", 1)[1] for line in lines if "network=" in line][0]
+
+
+def test_the_wifi_shield_dying_mid_run_is_told_and_the_network_comes_back(tmp_path):
+    # the shield loses power mid-run: its SPI answers nothing, the laptop's connection drops.
+    # Nothing resets (the watchdog does not fire), the run ends (held for its lost controller,
+    # or finished if it ended first), the console says what happened; when the shield is back
+    # the firmware joins again and serves a new connection.
+    vd = Running(tmp_path)
+    try:
+        port, link, seen = _run_mid_way(vd)
+        n0 = len(vd.due.console_out)
+        vd.shield.power_loss()
+        t_end = time.monotonic() + 30
+        while time.monotonic() < t_end and not re.search(rb"\* run (finished|stopped) name=PUSH .*\n",
+                                                         bytes(vd.due.console_out[n0:])):
+            time.sleep(0.05)
+        told = bytes(vd.due.console_out[n0:]).decode("latin-1")
+        assert re.search(r"\* run (finished|stopped) name=PUSH", told), told[-1500:]
+        # while it stays dead, through the rejoins it is tried with: said as such, never as a
+        # refusal of the network settings (what the library makes of no answer)
+        seen_nets = []
+        t_end = time.monotonic() + 8
+        while time.monotonic() < t_end:
+            seen_nets.append(_network(_console_status(vd)))
+            time.sleep(0.5)
+        assert any("the WiFi shield does not answer" in n for n in seen_nets), seen_nets
+        assert not any("refused" in n or n.startswith("listening") for n in seen_nets[2:]), seen_nets
+        net = seen_nets[-1]
+        vd.shield.power_back()
+        t_end = time.monotonic() + 60
+        while not net.startswith("listening on ") and time.monotonic() < t_end:
+            time.sleep(0.5)
+            net = _network(_console_status(vd))
+        assert net.startswith("listening on "), net
+        other = Link.tcp("127.0.0.1", port, timeout=20)
+        other.authenticate(vd.key)
+        st = other.command("status", timeout=20)
+        assert any(re.match(r"last_run=PUSH result=(finished|stopped)", line) for line in st.data), st.data
+        other.close()
+        assert vd.error is None and vd.due.failure is None
+    finally:
+        vd.close()

@@ -112,6 +112,22 @@ TEST(DueNetPolicy, RefusedSettingsCountAsAFailure) {
   EXPECT_EQ(p.wait_left_ms(now), static_cast<uint32_t>(DUE_WIFI_RETRY_MIN_MS));
 }
 
+TEST(DueNetPolicy, AJoinWithNoAnswerSaysTheShieldDoesNotAnswerAndBacksOff) {
+  P p;
+  uint32_t now = 0;
+  p.start(now);
+  p.on_probe(true, now);
+  p.on_join_no_answer(now);
+  EXPECT_EQ(p.state(), P::BACKOFF);
+  EXPECT_EQ(std::string(p.problem()), "the WiFi shield does not answer");
+  EXPECT_EQ(p.wait_left_ms(now), static_cast<uint32_t>(DUE_WIFI_RETRY_MIN_MS));
+  // and the next join that is taken goes on as usual
+  now += DUE_WIFI_RETRY_MIN_MS;
+  ASSERT_EQ(p.next(now), P::ACT_JOIN);
+  p.on_join_sent(true, now);
+  EXPECT_EQ(p.state(), P::JOINING);
+}
+
 TEST(DueNetPolicy, JoinThatNeverFinishesTimesOut) {
   P p;
   uint32_t now = 0;

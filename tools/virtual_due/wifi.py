@@ -51,6 +51,7 @@ class WifiShield(object):
         self.reply = bytearray()
         self.commands = {}
         self.gone = False            # the shield stops answering (fault)
+        self._lost = False           # power_loss() not yet applied by the virtual Due's thread
         self.sent = 0
         self.udp = None              # the datagram socket (START_SERVER in UDP mode)
         self.udp_sock = None         # the shield socket number the firmware gave it
@@ -61,8 +62,31 @@ class WifiShield(object):
         self.udp_sent = []           # datagrams the firmware sent (for tests)
         self.udp_from = None         # the sender of the datagram being read
 
+    # --- power ----------------------------------------------------------------------
+    def power_loss(self):
+        """The shield dies: SPI answers 0xFF, its TCP peer's connection drops, what it knew
+        (the network, its sockets) is lost. The localhost bridge stays bound (so a test can
+        come back on the same port) but takes no peer until the firmware starts a server again.
+        Safe from another thread: the virtual Due's thread applies it."""
+        self.gone = True
+        self._lost = True
+
+    def power_back(self):
+        """A fresh shield on the same pins: the firmware must join and start its server again."""
+        self.gone = False
+
+    def _apply_loss(self):
+        self._lost = False
+        self._close_peer()
+        self.req, self.reply = bytearray(), bytearray()
+        self.joined, self.ssid = False, b""
+        self.server_sock = None
+        self.udp_sock, self.udp_in, self.udp_out, self.udp_to, self.udp_from = None, [], bytearray(), None, None
+
     # --- SPI ------------------------------------------------------------------------
     def exchange(self, b):
+        if self._lost:
+            self._apply_loss()
         if self.gone:
             return 0xFF
         if not self.req and b == START_CMD:
@@ -286,6 +310,8 @@ class WifiShield(object):
     def service(self):
         """Between slices: accept a peer, take what it sent (bounded), notice it leaving;
         take waiting datagrams (bounded)."""
+        if self._lost:
+            self._apply_loss()
         if self.gone:
             return
         while self.udp is not None and len(self.udp_in) < 16:
@@ -293,7 +319,7 @@ class WifiShield(object):
                 self.udp_in.append(self.udp.recvfrom(2048))
             except (BlockingIOError, InterruptedError, OSError):
                 break
-        if self.listener is None:
+        if self.listener is None or self.server_sock is None:
             return
         if self.peer is None:
             try:

@@ -203,6 +203,11 @@ void DueNet::join(uint32_t now) {
   } else {
     r = WiFiDrv::wifiSetNetwork(ssid_, sl);  // an open network
   }
+  // WL_FAILURE is also what the library makes of no answer: ask the status to tell them apart
+  if (r == WL_FAILURE && shield_ready() && link_of(WiFiDrv::getConnectionStatus()) == DueNetPolicy::LINK_NO_SHIELD) {
+    policy_.on_join_no_answer(now);
+    return;
+  }
   policy_.on_join_sent(r != WL_FAILURE, now);
 }
 

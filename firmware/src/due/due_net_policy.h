@@ -89,6 +89,13 @@ class DueNetPolicy {
     next_at_ = now_ms + DUE_WIFI_POLL_MS;
   }
 
+  // Result of ACT_JOIN when the shield gave garbage, not a refusal (its
+  // status is garbage too): it is not answering.
+  void on_join_no_answer(uint32_t now_ms) {
+    if (state_ != SEND_JOIN && state_ != BACKOFF) return;
+    fail("the WiFi shield does not answer", now_ms);
+  }
+
   // Result of ACT_CHECK: the link state the shield reports.
   void on_link(Link l, uint32_t now_ms) {
     if (state_ == JOINING) {
