@@ -341,10 +341,10 @@ TEST_F(FastTest, SyncReadAfterFastRead) {
   EXPECT_EQ(10, m.reply(1).value(x::PRESENT_POSITION));
 }
 
-// The steady cycle's reply (every section whole, clean, in list order) is
-// settled at once by the in-order shortcut; anything else goes section by
-// section through on_fast() (FastWhole.SettlesAsFedByteByByte: the same
-// result).
+// The steady cycle's reply (every section whole, in list order; a corrupt
+// one as its slot's CRC error) is settled at once by the in-order shortcut;
+// anything else goes section by section through on_fast()
+// (FastWhole.SettlesAsFedByteByByte: the same result).
 TEST(FastWhole, ACleanReplyInListOrderIsSettledAtOnce) {
   struct Case {
     const char* name;
@@ -361,7 +361,12 @@ TEST(FastWhole, ACleanReplyInListOrderIsSettledAtOnce) {
   {
     Bytes b = fast_status(four(7), 4);
     b[8 + 8 + 3] ^= 0x10;   // section 1's data, heard by us alone
-    cases.push_back(Case{"a corrupt section", b, 0});
+    cases.push_back(Case{"a corrupt section", b, 1});
+  }
+  {
+    std::vector<FastSection> s = four(7);
+    s.pop_back();
+    cases.push_back(Case{"three of four", fast_status(s, 4, 3), 0});
   }
   for (const Case& c : cases) {
     FakePort port(1000000);
@@ -372,8 +377,15 @@ TEST(FastWhole, ACleanReplyInListOrderIsSettledAtOnce) {
     port.now = 200;   // the transmission is over and the whole reply is in
     m.poll();
     EXPECT_EQ(c.shortcut, m.stats().fast_in_order) << c.name;
-    EXPECT_EQ(c.shortcut == 1, m.all_ok()) << c.name;
     if (c.shortcut) EXPECT_FALSE(m.busy()) << c.name;
+    if (std::string(c.name) == "in order") EXPECT_TRUE(m.all_ok());
+    if (std::string(c.name) == "a corrupt section") {
+      EXPECT_EQ(dxl::REPLY_CRC_ERROR, m.reply(1).status);
+      EXPECT_EQ(0u, m.reply(1).len);
+      for (uint8_t i : {0, 2, 3}) EXPECT_EQ(dxl::REPLY_OK, m.reply(i).status) << (int)i;
+      EXPECT_EQ(1u, m.stats().crc_errors);
+      EXPECT_EQ(3u, m.stats().replies_ok);
+    }
   }
 }
 

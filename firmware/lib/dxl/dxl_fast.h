@@ -56,8 +56,9 @@ class FastReplyDecoder {
   const uint8_t* whole_section(uint8_t i) const {
     return whole_ && i < whole_done_ ? whole_ + (size_t)i * (len_ + 4u) : 0;
   }
-  // After take_whole(): every section taken is intact.
+  // After take_whole(): every section taken is intact; section i (< sections()) is.
   bool clean() const { return whole_bad_ == 0; }
+  bool whole_intact(uint8_t i) const { return !((whole_bad_ >> i) & 1u); }
   // Forget any partial packet.
   void reset();
   // A header has been taken and its packet is not complete.

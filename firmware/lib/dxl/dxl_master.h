@@ -79,8 +79,9 @@ struct MasterStats {
   uint32_t malformed;
   uint32_t servo_errors;
   uint32_t stray_packets;  // valid packets nobody waited for (late, wrong ID)
-  // Fast Sync Read replies settled at once, whole and clean in list order
-  // (take_fast_in_order): the steady control cycle's budget rests on it.
+  // Fast Sync Read replies settled at once, whole and in list order (corrupt
+  // sections as CRC errors; take_fast_in_order): the steady control cycle's
+  // budget rests on it, a corrupt reply's too.
   uint32_t fast_in_order;
 };
 

@@ -217,20 +217,27 @@ void Master::on_fast(FastReplyDecoder::Event ev, uint32_t now) {
   answered(j, p, now);
 }
 
-// The usual reply, taken whole: every awaited section, intact, in list order,
-// before any slot was settled. Then on_fast() for each would settle each slot
-// by its own section and finish; this does the same without the search.
-// False (nothing done) for anything else.
+// The usual reply, taken whole: every awaited section in list order, before
+// any slot was settled. Then on_fast() for each would settle each slot by
+// its own section and finish; this does the same without the search: an
+// intact section fills its slot, a corrupt one (its ID untrusted) is the
+// CRC error of the slot whose turn it is. False (nothing done) for anything
+// else: a section missing, an intact one out of order, a copy kept early.
 bool Master::take_fast_in_order(uint32_t now) {
-  if (!busy_ || !tx_complete_ || cur_ != 0 || fast_dec_.sections() != n_ || n_ == 0 || !fast_dec_.clean())
-    return false;
+  if (!busy_ || !tx_complete_ || cur_ != 0 || fast_dec_.sections() != n_ || n_ == 0) return false;
   for (uint8_t i = 0; i < n_; ++i) {
     const uint8_t* sec = fast_dec_.whole_section(i);
-    if (!sec || early_[i] || replies_[i].id != sec[1]) return false;
+    if (!sec || early_[i] || (fast_dec_.whole_intact(i) && replies_[i].id != sec[1])) return false;
   }
   const uint16_t len = fast_dec_.data_len();
   const uint8_t* sec = fast_dec_.whole_section(0);
-  for (uint8_t i = 0; i < n_; ++i, sec += (size_t)len + 4u) fill_slot(i, sec[1], sec[0], sec + 2, len);
+  for (uint8_t i = 0; i < n_; ++i, sec += (size_t)len + 4u) {
+    if (fast_dec_.whole_intact(i)) {
+      fill_slot(i, sec[1], sec[0], sec + 2, len);
+    } else {
+      settle(i, REPLY_CRC_ERROR);  // its len is still the 0 every slot starts with
+    }
+  }
   ++stats_.fast_in_order;
   cur_ = n_;
   ref_ = now;
