@@ -6,10 +6,12 @@ the bus. Each test is a defect that was over the 8 400 cycles and is not any mor
   - at the bus's fastest rate the period assumed 15 us to the first byte: replies still arriving
     at the next tick took the byte-wise decoder (10 340);
   - console bytes taken in the control interrupt while loop() lagged behind an upload over the
-    console (15 021, high bound): PendSV takes them now, below the control interrupt.
+    console (15 021, high bound): PendSV takes them now, below the control interrupt;
+  - a corrupt reply sent through the byte-wise decoder (18 127, high bound): it is taken whole,
+    its bad sections settled as CRC errors in list order.
 About 10 s of wall time a scenario. Skipped, in one line, where the SAM core / WiFi / SD sources
-are absent. What is still over (corrupt replies, Sync Read and the steady cycle with the console's
-line full at the high bound) is in make bench's vduebudget rows, as MISS."""
+are absent. What is still over (Sync Read at the high bound: four status packets, one of them
+stuffed) is in make bench's vduebudget rows, as MISS."""
 import os
 
 import pytest
@@ -65,9 +67,14 @@ def test_at_the_low_bound_every_cycle_kind_fits(elf, tmp_path, name):
 
 
 def test_console_bytes_are_taken_outside_the_control_interrupt(elf, tmp_path):
-    # the console's line full during an upload and a run: the cycles that only read (idle, the
-    # bring-up's read-back) carry no console work at the high bound
+    # the console's line full during an upload and a run: no cycle kind carries the console's
+    # work at the high bound, the idle ones (only reading) nor the steady run's
     kinds = _run(elf, tmp_path, "console", "high")
-    quiet = {k: v for k, v in kinds.items() if k != STEADY_FAST}
-    assert "fast sync read -> fast sync read" in quiet and "nothing -> fast sync read" in quiet, sorted(kinds)
-    assert max(quiet.values()) <= budget.BUDGET_CYCLES, quiet
+    assert "fast sync read -> fast sync read" in kinds and "nothing -> fast sync read" in kinds, sorted(kinds)
+    assert max(kinds.values()) <= budget.BUDGET_CYCLES, kinds
+
+
+def test_a_corrupt_reply_is_taken_whole(elf, tmp_path):
+    # corrupt and lost replies, then an actuator gone: every cycle fits at the high bound
+    kinds = _run(elf, tmp_path, "faults", "high")
+    assert max(kinds.values()) <= budget.BUDGET_CYCLES, kinds
