@@ -95,7 +95,7 @@ bench-full: native
 # Not part of make test: 150 C++ mutants take about an hour on two shared cores.
 SEED ?= 1
 N    ?= 150
-mutants: deps
+mutants: native
 	nice -n 10 $(PY) scripts/mutants.py --seed $(SEED) -n $(N) $(if $(BASE),--base $(BASE)) \
 	  $(foreach l,$(LIB),--lib $(l))
 

@@ -96,6 +96,18 @@ def test_make_bench_checks_the_system_packages_first():
     assert step and run_bench and step[0] < run_bench[0], p.stdout
 
 
+def test_make_mutants_builds_the_native_tools_first():
+    # the Python mutants' tests run build/native's tools (traj_check, the firmware): a fresh
+    # clone's `make mutants` stopped at "fail before any mutant" when only the venv was made
+    if not shutil.which("make"):
+        pytest.skip("no make")
+    p = subprocess.run(["make", "-n", "-C", ROOT, "mutants"], capture_output=True, text=True, timeout=60)
+    lines = p.stdout.splitlines()
+    build = [i for i, l in enumerate(lines) if "cmake --build" in l]
+    run = [i for i, l in enumerate(lines) if "mutants.py" in l]
+    assert build and run and build[0] < run[0], p.stdout
+
+
 def test_list_names_the_arm_tools_the_builds_and_the_bench_run():
     pkgs = listed()
     # the Due image's C++ library; arm-none-eabi-objdump for the bench's ARM emulator count
