@@ -37,7 +37,7 @@ typedef uint8_t boolean; typedef uint8_t byte;
 #define __O volatile
 #define __IO volatile
 typedef volatile const uint32_t RoReg; typedef volatile uint32_t WoReg; typedef volatile uint32_t RwReg;
-typedef enum IRQn { SysTick_IRQn=-1, UART_IRQn=8, USART0_IRQn=17, TC5_IRQn=32, UOTGHS_IRQn=40, TRNG_IRQn=41 } IRQn_Type;
+typedef enum IRQn { PendSV_IRQn=-2, SysTick_IRQn=-1, UART_IRQn=8, USART0_IRQn=17, TC5_IRQn=32, UOTGHS_IRQn=40, TRNG_IRQn=41 } IRQn_Type;
 #define ID_USART0 17
 #define ID_TC5 32
 #define ID_TRNG 41
@@ -46,9 +46,17 @@ void NVIC_EnableIRQ(IRQn_Type);
 void NVIC_DisableIRQ(IRQn_Type);
 void NVIC_ClearPendingIRQ(IRQn_Type);
 uint32_t __get_PRIMASK(void);
+void __set_PRIMASK(uint32_t priMask);
 void __disable_irq(void);
 void __enable_irq(void);
 extern uint32_t SystemCoreClock;
+void __DSB(void);
+void __ISB(void);
+// The System Control Block's first registers (ARMv7-M, CMSIS core_cm3.h's SCB_Type).
+typedef struct { RoReg CPUID; RwReg ICSR; RwReg VTOR; RwReg AIRCR; RwReg SCR; RwReg CCR; } SCB_Type;
+#define SCB ((SCB_Type*)0xE000ED00UL)
+#define SCB_ICSR_PENDSVSET_Pos 28
+#define SCB_ICSR_PENDSVSET_Msk (1UL << SCB_ICSR_PENDSVSET_Pos)
 // Register blocks laid out as the SAM3X datasheet (and the core's CMSIS
 // headers) place them: every register the board layer may touch sits at its
 // real offset, with the gaps reserved, and the offsets are asserted below, so
@@ -172,6 +180,7 @@ DUE_API_AT(Pio, PIO_MDER, 0x50); DUE_API_AT(Pio, PIO_PUDR, 0x60); DUE_API_AT(Pio
 DUE_API_AT(Pio, PIO_SCIFSR, 0x80); DUE_API_AT(Pio, PIO_OWER, 0xA0); DUE_API_AT(Pio, PIO_AIMER, 0xB0);
 DUE_API_AT(Pio, PIO_ESR, 0xC0); DUE_API_AT(Pio, PIO_FELLSR, 0xD0); DUE_API_AT(Pio, PIO_LOCKSR, 0xE0);
 DUE_API_AT(Pio, PIO_WPMR, 0xE4); DUE_API_AT(Pio, PIO_WPSR, 0xE8);
+DUE_API_AT(SCB_Type, ICSR, 0x04); DUE_API_AT(SCB_Type, CCR, 0x14);
 static_assert(sizeof(Pio) == 0xEC, "Pio ends after PIO_WPSR");
 static_assert(sizeof(Usart) == 0x128, "Usart ends after US_PTSR");
 // arm-none-eabi enums are as small as their values allow (one byte here), as in the core
