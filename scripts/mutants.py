@@ -182,12 +182,13 @@ def prepare_copy(out):
         if not os.path.lexists(link) and os.path.exists(os.path.join(TOP, name)):
             os.symlink(os.path.join(TOP, name), link)
     # the Python tests reach the native build through ROOT/build
+    # (checked every run: an OUT/ made before build/native existed has none)
     link = os.path.join(src, "build")
+    os.makedirs(os.path.join(out, "build-link"), exist_ok=True)
+    native = os.path.join(TOP, "build", "native")
+    if os.path.isdir(native) and not os.path.lexists(os.path.join(out, "build-link", "native")):
+        os.symlink(native, os.path.join(out, "build-link", "native"))
     if not os.path.lexists(link):
-        os.makedirs(os.path.join(out, "build-link"), exist_ok=True)
-        native = os.path.join(TOP, "build", "native")
-        if os.path.isdir(native) and not os.path.lexists(os.path.join(out, "build-link", "native")):
-            os.symlink(native, os.path.join(out, "build-link", "native"))
         os.symlink(os.path.join(out, "build-link"), link)
     git_view(out, src)
     return src

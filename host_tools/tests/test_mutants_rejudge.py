@@ -102,3 +102,19 @@ def test_the_projects_kept_list_reads():
     kept = mutants.read_equivalents()
     assert len(kept) >= 30 and all(reason for reason in kept.values())
     assert ("host_tools/perseus/m3emu.py:680", "self.mu.emu_start(self.pc0 | 0, 0xFFFFFFFF)") in kept
+
+
+def test_a_copy_made_before_the_native_build_reaches_it_once_built(tmp_path, monkeypatch):
+    # a first run in a fresh clone (no build/native yet) left OUT/build-link empty, and every
+    # later run's Python mutants failed before any mutant: "traj_check is not built"
+    tree = tmp_path / "tree"
+    for name in ("firmware", "host_tools", "tests_native"):
+        (tree / name).mkdir(parents=True)
+    monkeypatch.setattr(mutants, "TOP", str(tree))
+    out = tmp_path / "out"
+    src = mutants.prepare_copy(str(out))
+    assert not os.path.exists(os.path.join(src, "build", "native"))
+    (tree / "build" / "native" / "tools").mkdir(parents=True)
+    (tree / "build" / "native" / "tools" / "traj_check").write_text("")
+    src = mutants.prepare_copy(str(out))
+    assert os.path.exists(os.path.join(src, "build", "native", "tools", "traj_check"))
