@@ -8,10 +8,11 @@ the bus. Each test is a defect that was over the 8 400 cycles and is not any mor
   - console bytes taken in the control interrupt while loop() lagged behind an upload over the
     console (15 021, high bound): PendSV takes them now, below the control interrupt;
   - a corrupt reply sent through the byte-wise decoder (18 127, high bound): it is taken whole,
-    its bad sections settled as CRC errors in list order.
+    its bad sections settled as CRC errors in list order;
+  - a stuffed Sync Read reply (feedback spelling FF FF FD) sent through the decoder's
+    whole-packet path (9 199, high bound): it is unstuffed in turn, in one pass.
 About 10 s of wall time a scenario. Skipped, in one line, where the SAM core / WiFi / SD sources
-are absent. What is still over (Sync Read at the high bound: four status packets, one of them
-stuffed) is in make bench's vduebudget rows, as MISS."""
+are absent."""
 import os
 
 import pytest
@@ -77,4 +78,12 @@ def test_console_bytes_are_taken_outside_the_control_interrupt(elf, tmp_path):
 def test_a_corrupt_reply_is_taken_whole(elf, tmp_path):
     # corrupt and lost replies, then an actuator gone: every cycle fits at the high bound
     kinds = _run(elf, tmp_path, "faults", "high")
+    assert max(kinds.values()) <= budget.BUDGET_CYCLES, kinds
+
+
+def test_a_stuffed_sync_read_reply_is_taken_in_turn(elf, tmp_path):
+    # servos without Fast Sync Read: four status packets a cycle, some stuffed; the high bound
+    kinds = _run(elf, tmp_path, "syncread", "high")
+    steady = "sync write + sync read -> sync write + sync read"
+    assert steady in kinds, sorted(kinds)
     assert max(kinds.values()) <= budget.BUDGET_CYCLES, kinds

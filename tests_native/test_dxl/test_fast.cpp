@@ -377,8 +377,12 @@ TEST(FastWhole, ACleanReplyInListOrderIsSettledAtOnce) {
     port.now = 200;   // the transmission is over and the whole reply is in
     m.poll();
     EXPECT_EQ(c.shortcut, m.stats().fast_in_order) << c.name;
-    if (c.shortcut) EXPECT_FALSE(m.busy()) << c.name;
-    if (std::string(c.name) == "in order") EXPECT_TRUE(m.all_ok());
+    if (c.shortcut) {
+      EXPECT_FALSE(m.busy()) << c.name;
+    }
+    if (std::string(c.name) == "in order") {
+      EXPECT_TRUE(m.all_ok());
+    }
     if (std::string(c.name) == "a corrupt section") {
       EXPECT_EQ(dxl::REPLY_CRC_ERROR, m.reply(1).status);
       EXPECT_EQ(0u, m.reply(1).len);

@@ -33,6 +33,16 @@ uint8_t biased(std::mt19937& rng) {
   }
 }
 
+std::string hex_of(const Bytes& b) {
+  std::string s;
+  char t[4];
+  for (uint8_t c : b) {
+    snprintf(t, sizeof t, "%02X ", c);
+    s += t;
+  }
+  return s;
+}
+
 // A status packet's body in place: length-high and instruction bytes before it.
 struct Body {
   uint8_t buf[40];
@@ -132,6 +142,82 @@ TEST(ExpectedStatus, TakesThatPacketAndNothingElse) {
   EXPECT_EQ(11u, dxl::whole_expected_status(empty.data(), empty.size(), none)) << "no parameters";
 }
 
+// The stuffed form of the expected packet: taken whole and unstuffed as the
+// decoder does it, and nothing else (a plain one, a stuffing byte missing or
+// wrong, a bit hit, another ID, more or fewer parameters than asked).
+TEST(ExpectedStatus, TakesItsStuffedFormUnstuffed) {
+  dxl::ExpectedStatus e;
+  dxl::set_expected_status(&e, 3, 10);
+  uint8_t out[1 + dxl::MAX_REPLY_DATA];
+  const Bytes f = feedback(0x12345FD, 0, -1);  // current FF FF, velocity FD ...: stuffed once
+  Bytes body = {0x00};
+  body.insert(body.end(), f.begin(), f.end());
+  const Bytes stuffed = status(3, 0, f);
+  ASSERT_EQ(22u, stuffed.size());
+  Bytes buf = stuffed;
+  buf.push_back(0xFD);  // whatever follows is not read into
+  ASSERT_EQ(22u, dxl::whole_expected_stuffed(buf.data(), buf.size(), e, out));
+  EXPECT_EQ(body, Bytes(out, out + 11));
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(stuffed.data(), 21, e, out)) << "cut short";
+  const Bytes plain = status(3, 0, feedback(-3, 2048, 5));
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(plain.data(), plain.size(), e, out)) << "not stuffed";
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(status(4, 0, f).data(), 22, e, out)) << "another ID";
+  const Bytes shorter = status(3, 0, Bytes(f.begin(), f.end() - 1));
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(shorter.data(), shorter.size(), e, out)) << "9 parameters";
+  for (size_t i = 4; i < stuffed.size(); ++i) {
+    Bytes hit = stuffed;
+    hit[i] ^= 0x01;
+    EXPECT_EQ(0u, dxl::whole_expected_stuffed(hit.data(), hit.size(), e, out)) << "bit hit at " << i;
+  }
+  // the stuffing byte (after FF FF FD at 9..11) replaced: bad stuffing, CRC made good
+  Bytes wrong = stuffed;
+  ASSERT_EQ(0xFD, wrong[12]);
+  wrong[12] = 0xFC;
+  const uint16_t c = ref_crc(wrong, wrong.size() - 2);
+  wrong[20] = (uint8_t)c;
+  wrong[21] = (uint8_t)(c >> 8);
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(wrong.data(), wrong.size(), e, out)) << "bad stuffing";
+  // FF FF FD as the last three bytes without a stuffing byte: the length one short
+  Bytes tail = {0x00, 1, 2, 3, 4, 5, 6, 7, 0xFF, 0xFF, 0xFD};
+  Bytes t = raw_status(3, tail);
+  t[5] = (uint8_t)(t[5] + 1);  // claims a stuffing byte, holds a CRC byte in its place
+  const uint16_t tc = ref_crc(t, t.size() - 1);
+  t[t.size() - 1] = (uint8_t)tc;
+  t.push_back((uint8_t)(tc >> 8));
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(t.data(), t.size(), e, out)) << "pattern at the end";
+}
+
+// Random bodies rich in FF and FD, stuffed, sometimes hit: the stuffed form
+// is taken exactly when the decoder, fed byte by byte, finds that packet
+// stuffed and whole, with the same error byte and parameters.
+TEST(ExpectedStatus, StuffedFormAgreesWithTheDecoder) {
+  std::mt19937 rng(31);
+  int taken = 0;
+  for (int round = 0; round < 20000; ++round) {
+    const uint16_t params = (uint16_t)(1 + rng() % 14);
+    dxl::ExpectedStatus e;
+    dxl::set_expected_status(&e, 2, params);
+    Bytes data(params + (rng() % 5 == 0 ? rng() % 3 : 0) - (rng() % 7 == 0 ? 1 : 0));
+    for (size_t i = 0; i < data.size(); ++i) data[i] = biased(rng);
+    Bytes p = status((uint8_t)(rng() % 9 == 0 ? 5 : 2), (uint8_t)(rng() % 4 == 0 ? 0x80 : 0), data);
+    if (rng() % 4 == 0) p[rng() % p.size()] ^= (uint8_t)(1u << (rng() % 8));
+    uint8_t out[1 + dxl::MAX_REPLY_DATA];
+    const size_t k = dxl::whole_expected_stuffed(p.data(), p.size(), e, out);
+    dxl::StatusDecoder d;
+    bool got = false;
+    for (size_t i = 0; i < p.size() && !got; ++i) got = d.feed(p[i]) == dxl::StatusDecoder::PACKET;
+    const bool stuffed = p.size() > dxl::STATUS_OVERHEAD + params;
+    const bool want = got && d.packet().id == 2 && d.packet().param_len == params && stuffed;
+    ASSERT_EQ(want ? p.size() : 0u, k) << "round " << round << " " << hex_of(p);
+    if (k) {
+      ASSERT_EQ(d.packet().error, out[0]) << "round " << round;
+      ASSERT_EQ(Bytes(d.packet().params, d.packet().params + params), Bytes(out + 1, out + 1 + params)) << round;
+      ++taken;
+    }
+  }
+  EXPECT_GT(taken, 500);  // the stuffed form came up often (848 of 20 000)
+}
+
 // One actuator's turn in a random Sync Read exchange.
 Bytes random_reply(std::mt19937& rng, uint8_t id) {
   Bytes data(10);
@@ -202,15 +288,6 @@ std::string judged(const Bytes& stream, bool bytewise, bool in_place = false) {
   return s;
 }
 
-std::string hex_of(const Bytes& b) {
-  std::string s;
-  char t[4];
-  for (uint8_t c : b) {
-    snprintf(t, sizeof t, "%02X ", c);
-    s += t;
-  }
-  return s;
-}
 
 TEST(SyncReadInTurn, RepliesAtOnceAreJudgedAsByteByByte) {
   std::mt19937 rng(21);
@@ -352,6 +429,35 @@ TEST(SyncReadInTurn, WholeRepliesInTurnBypassTheDecoder) {
     ASSERT_TRUE(m.all_ok()) << in_place;
     EXPECT_EQ(1u, m.decoder().garbage_bytes()) << in_place;
     EXPECT_EQ(0u, m.decoder().packets()) << in_place;
+  }
+}
+
+// Issue 23 §3: feedback that spells FF FF FD comes stuffed (a negative
+// velocity's FF FF before a position byte FD). Through the decoder such a
+// reply cost the Sync Read cycle about 1 200 cycles, over the budget; in turn
+// it is unstuffed in one pass, and read the same.
+TEST(SyncReadInTurn, StuffedRepliesInTurnBypassTheDecoder) {
+  for (int in_place = 0; in_place < 2; ++in_place) {
+    FakePort port(1000000);
+    port.in_place = in_place != 0;
+    dxl::Master m(port);
+    ASSERT_TRUE(m.start_sync_read(126, 10, IDS4, 4));
+    Bytes stream;
+    for (uint8_t id = 1; id <= 4; ++id) {
+      const int32_t position = id % 2 ? 0x7FD : 0x800 + id;  // 1 and 3 stuffed
+      const Bytes p = status(id, 0, feedback(-256, position, 7));
+      stream.insert(stream.end(), p.begin(), p.end());
+    }
+    ASSERT_EQ(4u * 21 + 2, stream.size());
+    port.arrive(0, stream);
+    port.now = 300;
+    EXPECT_TRUE(m.poll()) << in_place;
+    ASSERT_TRUE(m.all_ok()) << in_place;
+    EXPECT_EQ(0u, m.decoder().packets()) << in_place;
+    for (uint8_t i = 0; i < 4; ++i) {
+      EXPECT_EQ((i + 1) % 2 ? 0x7FD : 0x801 + i, m.reply(i).value_in_block(x::PRESENT_POSITION, 126)) << (int)i;
+      EXPECT_EQ(-256, m.reply(i).value_in_block(x::PRESENT_VELOCITY, 126)) << (int)i;
+    }
   }
 }
 

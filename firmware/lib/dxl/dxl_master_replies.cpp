@@ -61,9 +61,9 @@ inline void Master::fill_slot(uint8_t i, uint8_t id, uint8_t error, const uint8_
 void Master::fill(uint8_t i, const StatusPacket& p) { fill_slot(i, p.id, p.error, p.params, p.param_len); }
 
 // buf[0..n) starts with the whole, intact replies whose turn it is, one
-// after another (the usual Sync Read cycle: all of them in one read): each
-// taken from buf as answered() would, without the decoder's copy or the
-// search. The bytes taken; 0 (nothing done) if the first is not such a
+// after another (the usual Sync Read cycle: all of them in one read), stuffed
+// or not: each taken from buf as answered() would, without the decoder's
+// copy or the search. The bytes taken; 0 (nothing done) if the first is not such a
 // reply, and the decoder takes it.
 size_t Master::take_in_turn(const uint8_t* buf, size_t n, uint32_t now) {
   // an early copy waits for answered() to judge it (stale, or the real one)
@@ -71,9 +71,16 @@ size_t Master::take_in_turn(const uint8_t* buf, size_t n, uint32_t now) {
   size_t used = 0;
   while (cur_ < n_) {
     const ExpectedStatus& w = want_[cur_];
-    const size_t k = whole_expected_status(buf + used, n - used, w);
-    if (!k) break;
-    fill_slot(cur_, buf[used + 4], buf[used + 8], buf + used + 9, w.params);
+    size_t k = whole_expected_status(buf + used, n - used, w);
+    if (__builtin_expect(k != 0, 1)) {
+      fill_slot(cur_, buf[used + 4], buf[used + 8], buf + used + 9, w.params);
+    } else {
+      // feedback that spells FF FF FD comes stuffed: unstuffed here, not by the decoder
+      uint8_t body[1 + MAX_REPLY_DATA];
+      k = whole_expected_stuffed(buf + used, n - used, w, body);
+      if (!k) break;
+      fill_slot(cur_, buf[used + 4], body[0], body + 1, w.params);
+    }
     ++cur_;
     used += k;
   }

@@ -294,6 +294,39 @@ size_t whole_expected_status(const uint8_t* buf, size_t n, const ExpectedStatus&
   return crc == (uint16_t)(buf[total - 2] | (buf[total - 1] << 8)) ? total : 0;
 }
 
+size_t whole_expected_stuffed(const uint8_t* buf, size_t n, const ExpectedStatus& e, uint8_t* out) {
+  const uint16_t want_len = (uint16_t)(e.head_hi >> 8);  // the length field without stuffing
+  if (e.params > MAX_REPLY_DATA || n < STATUS_OVERHEAD + 1u + e.params) return 0;
+  const uint16_t len = (uint16_t)(buf[5] | (buf[6] << 8));
+  // each stuffing byte follows three parameter bytes: at most (1 + params) / 3 of them
+  if (le_get_u32(buf) != 0x00FDFFFFu || buf[4] != (uint8_t)e.head_hi || buf[7] != STATUS || len <= want_len ||
+      len > want_len + (1u + e.params) / 3u)
+    return 0;
+  const size_t total = 7u + len;
+  if (total > n) return 0;
+  uint32_t c = crc16_inline(0, buf, 8);
+  const uint8_t* p = buf + 8;
+  const uint8_t* const end = buf + total - 2;
+  const size_t cap = 1u + e.params;
+  size_t k = 0;
+  uint32_t last3 = 0;  // the last three bytes kept, oldest highest
+  while (p < end) {
+    const uint8_t b = *p++;
+    c = crc_step(c, b);
+    if (last3 == 0xFFFFFDu) {  // the stuffing byte: dropped, and starts no pattern
+      if (b != 0xFD) return 0;
+      last3 = 0;
+      continue;
+    }
+    if (k == cap) return 0;
+    out[k++] = b;
+    last3 = ((last3 << 8) | b) & 0xFFFFFFu;
+  }
+  // the region ends on FF FF FD without its stuffing byte, or holds other than asked
+  if (last3 == 0xFFFFFDu || k != cap) return 0;
+  return (uint16_t)c == (uint16_t)(end[0] | (end[1] << 8)) ? total : 0;
+}
+
 // Fault names for logs and error messages.
 const char* fault_name(StatusDecoder::Fault f) {
   switch (f) {

@@ -122,6 +122,15 @@ __attribute__((cold)) void set_expected_status(ExpectedStatus* e, uint8_t id, ui
 // Its error byte is buf[8], its parameters buf + 9.
 size_t whole_expected_status(const uint8_t* buf, size_t n, const ExpectedStatus& e);
 
+// The same packet as the servo sends it when its parameters spell FF FF FD
+// (stuffed: a longer length field, an FD after each pattern), whole, well
+// stuffed and intact: its length, and its error byte then parameters
+// unstuffed into out[0..1 + e.params); 0 otherwise (the decoder takes it
+// and names any fault). One pass: CRC and unstuffing read each byte once.
+// Out of line: feedback spells the pattern in a few cycles a second.
+__attribute__((noinline)) size_t whole_expected_stuffed(const uint8_t* buf, size_t n, const ExpectedStatus& e,
+                                                        uint8_t* out);
+
 // Human-readable name of a decoder fault.
 const char* fault_name(StatusDecoder::Fault f);
 
