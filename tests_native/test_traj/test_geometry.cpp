@@ -1,6 +1,7 @@
 // Forward kinematics (compass convention) and the segment tests.
 #include <gtest/gtest.h>
 #include <math.h>
+#include <string.h>
 #include "traj_geometry.h"
 
 namespace {
@@ -99,4 +100,94 @@ TEST(Geometry, StraightArmIsNotACrossing) {
   // a real crossing still is one
   const ArmPoint a0 = {-0.1f, 0.0f}, a1 = {0.1f, 0.0f}, b0 = {0.0f, -0.1f}, b1 = {0.0f, 0.1f};
   EXPECT_EQ(traj_segment_distance(a0, a1, b0, b1), 0.0f);
+}
+
+namespace {
+// The textbook forms, in float: the segment tests must give these to the bit
+// (the upload check's verdicts and the gap it reports rest on them).
+float ref_point_segment(ArmPoint p, ArmPoint a, ArmPoint b) {
+  const float dx = b.x - a.x, dy = b.y - a.y;
+  const float len2 = dx * dx + dy * dy;
+  float u = 0.0f;
+  if (len2 > 0.0f) {
+    u = ((p.x - a.x) * dx + (p.y - a.y) * dy) / len2;
+    if (u < 0.0f) u = 0.0f;
+    if (u > 1.0f) u = 1.0f;
+  }
+  const float ex = a.x + u * dx - p.x, ey = a.y + u * dy - p.y;
+  return sqrtf(ex * ex + ey * ey);
+}
+float ref_cross(ArmPoint a, ArmPoint b, ArmPoint c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); }
+float ref_distance(ArmPoint a, ArmPoint b, ArmPoint c, ArmPoint d) {
+  const float d1 = ref_cross(a, b, c), d2 = ref_cross(a, b, d), d3 = ref_cross(c, d, a), d4 = ref_cross(c, d, b);
+  const float lab = sqrtf((b.x - a.x) * (b.x - a.x) + (b.y - a.y) * (b.y - a.y));
+  const float lcd = sqrtf((d.x - c.x) * (d.x - c.x) + (d.y - c.y) * (d.y - c.y));
+  const float eps = 1.0e-5f * lab * lcd;
+  if (((d1 > eps && d2 < -eps) || (d1 < -eps && d2 > eps)) && ((d3 > eps && d4 < -eps) || (d3 < -eps && d4 > eps)))
+    return 0.0f;
+  const float v[4] = {ref_point_segment(a, c, d), ref_point_segment(b, c, d), ref_point_segment(c, a, b),
+                      ref_point_segment(d, a, b)};
+  float m = v[0];
+  for (float x : v) m = x < m ? x : m;
+  return m;
+}
+// Liang-Barsky with a division at every boundary.
+bool ref_clip(float p, float q, float* t0, float* t1) {
+  if (p == 0.0f) return q >= 0.0f;
+  const float r = q / p;
+  if (p < 0.0f) {
+    if (r > *t1) return false;
+    if (r > *t0) *t0 = r;
+  } else {
+    if (r < *t0) return false;
+    if (r < *t1) *t1 = r;
+  }
+  return true;
+}
+bool ref_hits(ArmPoint a, ArmPoint b) {
+  const float dx = b.x - a.x, dy = b.y - a.y;
+  float t0 = 0.0f, t1 = 1.0f;
+  return ref_clip(-dx, a.x - kBox[0], &t0, &t1) && ref_clip(dx, kBox[1] - a.x, &t0, &t1) &&
+         ref_clip(-dy, a.y - kBox[2], &t0, &t1) && ref_clip(dy, kBox[3] - a.y, &t0, &t1);
+}
+uint32_t bits(float f) {
+  uint32_t u;
+  memcpy(&u, &f, sizeof u);
+  return u;
+}
+}  // namespace
+
+// Random arm poses (whole counts, as the check samples them), and random
+// points with collinear, touching and zero-length segments among them.
+TEST(Geometry, SegmentTestsAreTheTextbookFormsToTheBit) {
+  uint32_t seed = 12345;
+  auto rnd = [&seed]() {
+    seed = seed * 1664525u + 1013904223u;
+    return seed >> 8;
+  };
+  int hits_seen = 0, crossings = 0;
+  for (int i = 0; i < 200000; ++i) {
+    ArmPoint p[4];
+    if (i % 2) {
+      const float th[3] = {(float)((int)(rnd() % 4096) - 2048) * (360.0f / 4096),
+                           (float)((int)(rnd() % 4096) - 2048) * (360.0f / 4096),
+                           (float)((int)(rnd() % 4096) - 2048) * (360.0f / 4096)};
+      traj_forward(th, p);
+    } else {
+      for (ArmPoint& q : p) {
+        q.x = (float)((int)(rnd() % 64) - 32) / 64.0f;   // a coarse grid: collinear, equal points
+        q.y = (float)((int)(rnd() % 64) - 40) / 64.0f;
+      }
+      if (rnd() % 8 == 0) p[1] = p[0];
+    }
+    const float got = traj_segment_distance(p[0], p[1], p[2], p[3]);
+    ASSERT_EQ(bits(ref_distance(p[0], p[1], p[2], p[3])), bits(got)) << i;
+    crossings += got == 0.0f;
+    for (int l = 0; l < 3; ++l) {
+      ASSERT_EQ(ref_hits(p[l], p[l + 1]), hits(p[l], p[l + 1])) << i << " link " << l;
+      hits_seen += hits(p[l], p[l + 1]);
+    }
+  }
+  EXPECT_GT(hits_seen, 10000);
+  EXPECT_GT(crossings, 1000);
 }

@@ -278,8 +278,12 @@ void TrajChecker::check_segment(uint16_t k, const TrajWindow& w) {
   bool hit[3] = {false, false, false};
   int32_t min_gap_um = 2000000000;
   uint8_t gap_sample = 0;
+  // i / samples: a power of two (the default 8) makes it a product, exactly the
+  // same double, without the soft-float division (about 1 400 cycles on the Due)
+  const bool pow2 = (samples & (samples - 1)) == 0;
+  const double step = 1.0 / (double)samples;
   for (uint8_t i = 0; i < samples; ++i) {
-    const double s = (double)i / (double)samples;
+    const double s = pow2 ? (double)i * step : (double)i / (double)samples;
     float counts[PERSEUS_JOINTS];
     for (uint8_t j = 0; j < PERSEUS_JOINTS; ++j) {
       const CheckCubic& q = cubic[j];

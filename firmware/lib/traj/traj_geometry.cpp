@@ -10,13 +10,9 @@ const float kDegToRad = 3.14159265358979f / 180.0f;
 // step; links computed through a few sinf/cosf steps stay well inside 1e-5).
 const float kSideTolerance = 1.0e-5f;
 
-// Cross product (b - a) x (c - a): which side of a-b the point c lies on.
-float cross(ArmPoint a, ArmPoint b, ArmPoint c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); }
-
-// Distance from point p to segment a-b.
-float point_segment_distance(ArmPoint p, ArmPoint a, ArmPoint b) {
-  const float dx = b.x - a.x, dy = b.y - a.y;
-  const float len2 = dx * dx + dy * dy;
+// Squared distance from point p to segment a-b, whose (dx, dy) = b - a and
+// len2 = dx * dx + dy * dy the caller has (each segment serves two points).
+float point_segment_distance2(ArmPoint p, ArmPoint a, float dx, float dy, float len2) {
   float u = 0.0f;
   if (len2 > 0.0f) {
     u = ((p.x - a.x) * dx + (p.y - a.y) * dy) / len2;
@@ -24,12 +20,15 @@ float point_segment_distance(ArmPoint p, ArmPoint a, ArmPoint b) {
     if (u > 1.0f) u = 1.0f;
   }
   const float ex = a.x + u * dx - p.x, ey = a.y + u * dy - p.y;
-  return sqrtf(ex * ex + ey * ey);
+  return ex * ex + ey * ey;
 }
 
 // One Liang-Barsky boundary: narrows [t0, t1] to where p*t <= q holds; false if empty.
 bool clip(float p, float q, float* t0, float* t1) {
   if (p == 0.0f) return q >= 0.0f;   // parallel to this boundary: inside or out entirely
+  // r = q / p <= 0 <= t0 <= t1: neither bound moves, and no division (about
+  // 150 cycles on the Due, where the upload check is soft float)
+  if (p < 0.0f && q >= 0.0f) return true;
   const float r = q / p;
   if (p < 0.0f) {
     if (r > *t1) return false;
@@ -84,24 +83,26 @@ bool traj_segment_hits_box(ArmPoint a, ArmPoint b, float xmin, float xmax, float
 }
 
 float traj_segment_distance(ArmPoint a, ArmPoint b, ArmPoint c, ArmPoint d) {
+  const float abx = b.x - a.x, aby = b.y - a.y, cdx = d.x - c.x, cdy = d.y - c.y;
+  const float ab2 = abx * abx + aby * aby, cd2 = cdx * cdx + cdy * cdy;
   // Proper crossing: c and d on opposite sides of a-b and a, b on opposite sides of c-d.
   // A side counts only beyond float rounding (kSideTolerance of the two lengths'
   // product): collinear links (an arm held straight) give cross products that are
   // rounding noise of either sign, and must not read as a crossing at distance 0.
-  const float d1 = cross(a, b, c), d2 = cross(a, b, d);
-  const float d3 = cross(c, d, a), d4 = cross(c, d, b);
-  const float lab = sqrtf((b.x - a.x) * (b.x - a.x) + (b.y - a.y) * (b.y - a.y));
-  const float lcd = sqrtf((d.x - c.x) * (d.x - c.x) + (d.y - c.y) * (d.y - c.y));
-  const float eps = kSideTolerance * lab * lcd;
+  const float d1 = abx * (c.y - a.y) - aby * (c.x - a.x), d2 = abx * (d.y - a.y) - aby * (d.x - a.x);
+  const float d3 = cdx * (a.y - c.y) - cdy * (a.x - c.x), d4 = cdx * (b.y - c.y) - cdy * (b.x - c.x);
+  const float eps = kSideTolerance * sqrtf(ab2) * sqrtf(cd2);
   if (((d1 > eps && d2 < -eps) || (d1 < -eps && d2 > eps)) && ((d3 > eps && d4 < -eps) || (d3 < -eps && d4 > eps)))
     return 0.0f;
-  // Otherwise the shortest distance has an end point in it (touching gives 0 here too).
-  float m = point_segment_distance(a, c, d);
-  float v = point_segment_distance(b, c, d);
+  // Otherwise the shortest distance has an end point in it (touching gives 0
+  // here too). The least square, then one root: sqrtf is monotonic, so this is
+  // the least of the four distances to the bit.
+  float m = point_segment_distance2(a, c, cdx, cdy, cd2);
+  float v = point_segment_distance2(b, c, cdx, cdy, cd2);
   if (v < m) m = v;
-  v = point_segment_distance(c, a, b);
+  v = point_segment_distance2(c, a, abx, aby, ab2);
   if (v < m) m = v;
-  v = point_segment_distance(d, a, b);
+  v = point_segment_distance2(d, a, abx, aby, ab2);
   if (v < m) m = v;
-  return m;
+  return sqrtf(m);
 }
