@@ -23,6 +23,7 @@ import csv
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -216,13 +217,30 @@ def claim_out(out):
         shutil.rmtree(os.path.join(out, "rig"))
 
 
+class _Stopped(Exception):
+    """SIGINT, SIGTERM or SIGHUP reached `perseus sim --serve`."""
+
+
+def _stop_on_signal(signum, frame):
+    raise _Stopped(signal.Signals(signum).name)
+
+
 def serve(out, binary, tcp_port):
+    # Ctrl-C, kill and a closed terminal all stop the arm and its two processes: handlers set
+    # here, since a shell starting us in the background leaves SIGINT ignored (Python then
+    # raises no KeyboardInterrupt), and SIGTERM's default would orphan the firmware and emulator
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, _stop_on_signal)
     arm = SimArm(os.path.join(out, "rig"), binary=binary, tcp_port=tcp_port, record=False)
     try:
         arm.start()
     except SimError as e:
         log("FAILED: %s" % e)
         return 1
+    except _Stopped:
+        arm.stop()
+        log("stopped while the simulated arm started")
+        return 0
     try:
         print("simulated arm ready: --host %s --key-file %s" % (arm.address, arm.key_file))
         print("  export PERSEUS_HOST=%s PERSEUS_KEY_FILE=%s" % (arm.address, arm.key_file))
@@ -232,7 +250,7 @@ def serve(out, binary, tcp_port):
             time.sleep(0.5)
         log("FAILED: the simulated arm stopped (firmware %s, emulator %s)" % (arm.fw.poll(), arm.emu.poll()))
         return 1
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _Stopped):
         log("stopping the simulated arm")
         return 0
     finally:

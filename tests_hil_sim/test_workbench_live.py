@@ -6,6 +6,7 @@ subscribes and decodes what comes (JSON and protobuf) while the arm moves;
 run's log into the file every tool reads (issue 24 §1, §4)."""
 import base64
 import json
+import os
 import re
 import struct
 import threading
@@ -175,5 +176,62 @@ def test_sim_serve_keeps_an_arm_to_practise_on(tmp_path):
         assert sp.returncode == 0 and "stopped" in sp.stdout and "(udp)" in sp.stdout, sp.stdout + sp.stderr
     finally:
         proc.send_signal(signal.SIGINT)
-        rc = proc.wait(30)
+        try:
+            rc = proc.wait(30)
+        except subprocess.TimeoutExpired:
+            for k in [proc.pid] + _children(proc.pid):   # no arm left behind to eat the CPU
+                os.kill(k, signal.SIGKILL)
+            raise
     assert rc == 0
+
+
+def _children(pid):
+    """The pids whose parent is pid (Linux /proc)."""
+    kids = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open("/proc/%s/stat" % d) as f:
+                    stat = f.read()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                kids.append(int(d))
+    return kids
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM", "SIGHUP"])
+def test_sim_serve_stops_its_arm_on_every_stop_signal(tmp_path, signame):
+    """Started as a background shell starts it (SIGINT ignored, where Python raises no
+    KeyboardInterrupt: Ctrl-C did nothing, and the test above hung), then stopped by Ctrl-C, kill
+    or a closed terminal: it exits 0 and leaves neither the firmware nor the emulator running
+    (SIGTERM once orphaned both)."""
+    import signal
+    import subprocess
+    import sys
+    exe = os.path.join(os.path.dirname(sys.executable), "perseus")
+    proc = subprocess.Popen([exe, "sim", "--serve", "--out", str(tmp_path / "serve")], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    kids = []
+    try:
+        deadline = time.monotonic() + 30
+        line = ""
+        while time.monotonic() < deadline and "--host" not in line:
+            line = proc.stdout.readline()
+        assert "--host" in line, "no address printed"
+        kids = _children(proc.pid)
+        assert len(kids) == 2, kids   # perseus-native and the emulator
+        proc.send_signal(getattr(signal, signame))
+        rc = proc.wait(30)
+        assert rc == 0, rc
+        left = [k for k in kids if os.path.exists("/proc/%d" % k) and
+                open("/proc/%d/stat" % k).read().rsplit(")", 1)[1].split()[0] != "Z"]
+        assert not left, "left running: %s" % left
+    finally:
+        for p in [proc.pid] + kids:
+            try:
+                os.kill(p, signal.SIGKILL)
+            except OSError:
+                pass
+        proc.wait()
