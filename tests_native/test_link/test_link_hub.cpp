@@ -576,6 +576,28 @@ TEST(Upload, AStreamThatHoldsItsInputIsTakenNoFasterThanTheSinkHasRoom) {
   EXPECT_EQ(t.take_lines(), std::vector<std::string>{"ok stored held 600 bytes crc " + crc_hex(d) + ": 3 waypoints"});
 }
 
+// mutant link_hub_upload.cpp#u358 (size + received): the upload's reads stop
+// at its last byte; what follows stays in the stream for the next command.
+TEST(Upload, TheHubReadsNoFurtherThanTheUploadsLastByte) {
+  Rig r;
+  FakeStream& t = r.connect(0);
+  r.auth(t);
+  std::string d(100, 'u');  // more than one LINK_IN_CHUNK, so the last read asks for the rest only
+  ASSERT_GT(d.size(), (size_t)LINK_IN_CHUNK);
+  ASSERT_LT(d.size(), (size_t)(2 * LINK_IN_CHUNK));
+  ASSERT_EQ(r.cmd(t, "put tail 100 " + crc_hex(d)), "ok ready tail 100 bytes");
+  ASSERT_EQ(t.unread(), 0u);
+  const std::string next = "status\n";
+  t.send(d + next);
+  r.service(1);
+  EXPECT_EQ(t.take_lines(), std::vector<std::string>{"ok stored tail 100 bytes crc " + crc_hex(d) + ": 3 waypoints"});
+  EXPECT_EQ(r.sink.committed, d);
+  EXPECT_EQ(t.unread(), next.size()) << "the next command is still the stream's";
+  EXPECT_TRUE(r.hub.takes_input(0)) << "no bytes read ahead wait in the session";
+  r.service(3);
+  EXPECT_EQ(t.take_lines(), std::vector<std::string>{"ok status"});
+}
+
 TEST(Upload, TheConsoleIsNeverHeldBack) {
   Rig r;
   r.sink.room = 0;

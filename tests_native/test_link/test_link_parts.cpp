@@ -118,6 +118,15 @@ TEST(Parser, BaudTakesOnlyXh430Rates) {
   EXPECT_EQ(parse_error("baud 4294967296"), "args: baud '4294967296' is not a decimal number");  // > 32 bits
 }
 
+// mutant link_command.cpp#u1932 (args < 1): a second rate is refused, not ignored.
+TEST(Parser, BaudTakesExactlyOneRate) {
+  const std::string usage = "args: baud takes N (9600 57600 115200 1000000 2000000 3000000 4000000 4500000)";
+  EXPECT_EQ(parse_error("baud"), usage);
+  EXPECT_EQ(parse_error("baud 57600 115200"), usage);
+  EXPECT_EQ(parse_error("baud 57600 now"), usage);
+  EXPECT_EQ(parse("baud 57600").c.number, 57600u);
+}
+
 TEST(Parser, Put) {
   Parsed p = parse("put push 1234 0BADf00d");
   ASSERT_TRUE(p.ok);

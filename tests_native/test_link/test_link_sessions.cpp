@@ -90,6 +90,23 @@ TEST(Sessions, GateTakesNothingButStopAndClosesInBoundedTime) {
   EXPECT_TRUE(has_prefix(r.gate.take_lines(), "error busy: all TCP sessions are in use"));
 }
 
+// mutant link_hub.cpp#u2482 ((2+1) * LINK_IN_CHUNK): bounded work per call,
+// the gate reads two chunks a service at most, however much waits.
+TEST(Sessions, GateReadsAtMostTwoChunksAService) {
+  Rig r;
+  fill_sessions(r);
+  r.gate.up = true;
+  r.gate.send(std::string(3 * LINK_IN_CHUNK, '\n') + "stop\n");  // blank lines, then stop
+  r.service(1);
+  EXPECT_EQ(r.gate.input_pos, (size_t)(2 * LINK_IN_CHUNK));
+  EXPECT_TRUE(r.gate.take_lines().empty());
+  EXPECT_EQ(r.handler.stops, 0);
+  r.service(3);
+  EXPECT_EQ(r.handler.stops, 1);
+  EXPECT_EQ(r.gate.take_lines(), std::vector<std::string>{"ok stopped: arm halted"});
+  EXPECT_TRUE(r.gate.closed_by_device);
+}
+
 TEST(Sessions, GateStopWithoutLineEndBeforeHalfClose) {
   Rig r;
   fill_sessions(r);
