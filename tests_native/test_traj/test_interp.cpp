@@ -666,3 +666,113 @@ TEST(Interp, WindowCubicOfAChannelPastTheLastIsZero) {
   traj_window_cubic(w, 0, k);
   EXPECT_EQ(k[0], 2048.0f);
 }
+
+// Each fixed-point coefficient is its float coefficient (traj_segment_cubic)
+// times 2^12 rounded to nearest, halves away from zero: not rounded up by
+// more than half a unit (to_fixed's rounding term), and a zero one is zero.
+TEST(Interp, FixedPointCoefficientsAreTheFloatCubicRoundedToNearest) {
+  example(&g_t);
+  traj_add(&g_t, 3700, 1900, 2400, 2790, 700);
+  traj_add(&g_t, 4333, 1000, 3000, 1200, 900);
+  uint32_t judged = 0, fractional = 0, zeros = 0;
+  for (uint16_t seg = 0; seg + 1 < g_t.count; ++seg) {
+    TrajSegment slot;
+    ASSERT_TRUE(traj_prepare_segment(g_t, seg, 1, &slot));
+    for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
+      if (slot.flat & (1u << ch)) continue;
+      float k[4];
+      traj_segment_cubic(g_t, seg, ch, k);
+      for (int i = 0; i < 3; ++i) {
+        const double x = (double)k[i + 1] * 4096.0;  // exact
+        EXPECT_EQ((int64_t)llround(x), (int64_t)slot.q[ch][i]) << "seg " << seg << " ch " << int(ch) << " c" << i + 1;
+        ++judged;
+        fractional += x != floor(x);
+        zeros += x == 0.0;
+      }
+    }
+  }
+  EXPECT_EQ(judged, 45u);      // 4 segments: 15 channel cubics that move, 3 coefficients each
+  EXPECT_GT(fractional, 20u);  // many coefficients are not whole Q12 units
+  EXPECT_GT(zeros, 5u);        // zero tangents at the ends and at reversals
+}
+
+// issue: to_fixed's zero: the first segment starts at rest, so every moving
+// channel's c1 (h m0) is 0.0f and its fixed form exactly 0.
+TEST(Interp, AZeroCoefficientIsZeroInFixedPoint) {
+  example(&g_t);
+  TrajCursor c;
+  traj_cursor_reset(&c);
+  uint16_t out[PERSEUS_CHANNELS];
+  traj_sample(g_t, &c, 500000, out);
+  ASSERT_EQ(c.seg, 0);
+  ASSERT_EQ(c.flat, 0);
+  for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) {
+    float k[4];
+    traj_segment_cubic(g_t, 0, ch, k);
+    ASSERT_EQ(k[1], 0.0f);
+    EXPECT_EQ(c.q[ch][0], 0) << int(ch);
+  }
+}
+
+// A segment whose look-ahead finished in the segment before is entered with
+// that work: a shelf holding the same segment is not consulted (it counts
+// only entries that needed it).
+TEST(Interp, ACompletedLookAheadIsNotReplacedByTheShelf) {
+  example(&g_t);
+  TrajSegment slot;
+  ASSERT_TRUE(traj_prepare_segment(g_t, 1, 9, &slot));
+  const TrajShelf shelf = {&slot, 1, 9};
+  TrajCursor c;
+  traj_cursor_reset(&c);
+  uint16_t out[PERSEUS_CHANNELS];
+  for (uint32_t us = 0; us < 1000000; us += 1000) traj_sample(g_t, &c, us, out, &shelf);
+  ASSERT_EQ(c.seg, 0);
+  ASSERT_EQ(c.ahead_step, TRAJ_AHEAD_STEPS);  // segment 1 worked out ahead
+  traj_sample(g_t, &c, 1000000, out, &shelf);
+  EXPECT_EQ(c.seg, 1);
+  EXPECT_EQ(c.shelved, 0u);
+  EXPECT_EQ(c.worked, 1u);  // the first entry only
+  for (uint8_t ch = 0; ch < PERSEUS_CHANNELS; ++ch) EXPECT_EQ(out[ch], g_t.wp[1].goal[ch]);
+}
+
+// The flat bits name exactly the channels that hold still on the segment
+// (their goal is their start, no cubic evaluated): the gripper on segment 1
+// of the example, and channels 1 and 3 on the segment added here.
+TEST(Interp, ChannelsThatHoldStillAreMarkedFlat) {
+  example(&g_t);
+  traj_add(&g_t, 4000, 2000, 2048, 2700, 1);
+  TrajSegment slot;
+  const uint8_t want[] = {0x0, 0x8, 0xA};
+  for (uint16_t seg = 0; seg < 3; ++seg) {
+    ASSERT_TRUE(traj_prepare_segment(g_t, seg, 1, &slot));
+    EXPECT_EQ(want[seg], slot.flat) << "seg " << seg;
+  }
+  TrajCursor c;
+  traj_cursor_reset(&c);
+  uint16_t out[PERSEUS_CHANNELS];
+  for (uint32_t us = 0; us < 4000000; us += 1000) {
+    traj_sample(g_t, &c, us, out);
+    ASSERT_EQ(want[c.seg], c.flat) << us;
+  }
+  EXPECT_EQ(c.seg, 2);
+}
+
+// A table filled to PERSEUS_MAX_WAYPOINTS still has peaks on every segment,
+// the window's peaks: 1024 counts in 1 s from rest to rest (the next
+// waypoint reverses) peak at 1.5 * 1024 c/s and 6 * 1024 c/s^2.
+TEST(Interp, SegmentPeaksOfAFullTableAreThoseOfItsWindows) {
+  std::unique_ptr<Trajectory> t(new Trajectory);
+  traj_clear(t.get());
+  for (uint32_t k = 0; k < PERSEUS_MAX_WAYPOINTS; ++k)
+    traj_add(t.get(), k * 1000u, (uint16_t)(k % 2 ? 2048 : 1024), 2048, 2048, 1);
+  ASSERT_EQ(t->count, PERSEUS_MAX_WAYPOINTS);
+  for (uint16_t seg : {0, 1, 511, PERSEUS_MAX_WAYPOINTS - 2}) {
+    float vel, acc, wvel, wacc;
+    traj_segment_peaks(*t, seg, 0, &vel, &acc);
+    traj_window_peaks(traj_window(*t, seg), 0, &wvel, &wacc);
+    EXPECT_NEAR(vel, 1536.0f, 0.01f) << seg;
+    EXPECT_NEAR(acc, 6144.0f, 0.1f) << seg;
+    EXPECT_EQ(vel, wvel) << seg;
+    EXPECT_EQ(acc, wacc) << seg;
+  }
+}
