@@ -181,3 +181,17 @@ TEST(Torque, ShowScanAgreesWithTheParser) {
   EXPECT_EQ(TORQUE_NONE, scan(file("")).kind);
   EXPECT_EQ(TORQUE_OK, scan(file("# torque-check ok worst R2 40% crc " + hex8(rows_crc()) + "\n")).kind);
 }
+
+// The text of a verdict whose worst joint is past the last channel (no
+// parser gives one) names a channel, detail mod 4, and reads nothing past
+// the table of names.
+TEST(Torque, AJointPastTheLastChannelStillNamesAChannel) {
+  const char* const names[] = {"R0", "R1", "R2", "gripper"};
+  for (unsigned d = 4; d < 256; ++d) {
+    TorqueVerdict v;
+    v.kind = d % 2 ? TORQUE_FAIL : TORQUE_OK;
+    v.detail = (uint8_t)d;
+    v.percent = 40;
+    ASSERT_EQ(std::string(d % 2 ? "fail" : "ok") + " (worst " + names[d & 3] + " 40%)", text_of(v)) << d;
+  }
+}
