@@ -341,6 +341,70 @@ TEST(StoreFaults, FailedWriteNamesTheByte) {
   EXPECT_EQ("write failed at byte 512 of TRAJ/PUSH.T0", msg);
 }
 
+// issue store_traj.cpp#u4260: a header write that errors (-1) is a write failure, not a full card
+TEST(StoreFaults, HeaderWriteErrorIsAWriteFailureNotCardFull) {
+  FakeFs fs = card_with("");
+  TrajStore st;
+  char err[160];
+  ASSERT_TRUE(st.begin(&fs, err, sizeof(err)));
+  fs.fail_at = fs.ops + 1;  // open_new, then the header's write fails outright
+  fs.fail_mode = FakeFs::FAIL_ERROR;
+  EXPECT_FALSE(st.upload_begin("PUSH", 100, 0, err, sizeof(err)));
+  EXPECT_STREQ("write failed at byte 0 of TRAJ/PUSH.T0 (header)", err);
+  EXPECT_FALSE(st.uploading());
+  EXPECT_EQ(0u, fs.in_dir("TRAJ").size());
+}
+
+TEST(StoreFaults, ShortHeaderWriteIsCardFull) {
+  FakeFs fs = card_with("");
+  TrajStore st;
+  char err[160];
+  ASSERT_TRUE(st.begin(&fs, err, sizeof(err)));
+  fs.fail_at = fs.ops + 1;  // open_new, then the header's write stops half way
+  fs.fail_mode = FakeFs::FAIL_SHORT;
+  EXPECT_FALSE(st.upload_begin("PUSH", 100, 0, err, sizeof(err)));
+  EXPECT_STREQ("card full: cannot write the header of TRAJ/PUSH.T0", err);
+  EXPECT_EQ(0u, fs.in_dir("TRAJ").size());
+}
+
+// issue store_traj.cpp#u5890: a commit record that does not read back commits nothing
+TEST(StoreFaults, CommitRecordThatDoesNotReadBackIsNotCommitted) {
+  const std::string old = body(500, 1);
+  const std::string neu = body(1000, 2);
+  FakeFs base = card_with(old);
+  // the reads a whole commit takes, counted on a copy of the card: the last
+  // one is the commit record's, read back by read_slot()
+  long commit_reads = 0;
+  {
+    FakeFs dry = base;
+    TrajStore st;
+    RecordingSink sink;
+    char err[160];
+    ASSERT_TRUE(st.begin(&dry, err, sizeof(err)));
+    ASSERT_TRUE(st.upload_begin("PUSH", 1000, ref_crc32(neu), err, sizeof(err)));
+    ASSERT_TRUE(st.upload_write(reinterpret_cast<const uint8_t*>(neu.data()), neu.size(), err, sizeof(err)));
+    long before = dry.reads;
+    ASSERT_TRUE(st.upload_commit(sink, err, sizeof(err))) << err;
+    commit_reads = dry.reads - before;
+    ASSERT_GE(commit_reads, 3);
+  }
+  FakeFs fs = base;
+  TrajStore st;
+  RecordingSink sink;
+  char err[160];
+  ASSERT_TRUE(st.begin(&fs, err, sizeof(err)));
+  ASSERT_TRUE(st.upload_begin("PUSH", 1000, ref_crc32(neu), err, sizeof(err)));
+  ASSERT_TRUE(st.upload_write(reinterpret_cast<const uint8_t*>(neu.data()), neu.size(), err, sizeof(err)));
+  fs.fail_read_at = fs.reads + commit_reads - 1;
+  EXPECT_FALSE(st.upload_commit(sink, err, sizeof(err)));
+  EXPECT_STREQ("commit record of TRAJ/PUSH.T1 did not read back", err);
+  EXPECT_FALSE(st.uploading());
+  EXPECT_EQ(old, loaded(st, "PUSH"));
+  std::vector<std::string> left = fs.in_dir("TRAJ");
+  ASSERT_EQ(1u, left.size());
+  EXPECT_EQ("TRAJ/PUSH.T0", left[0]);
+}
+
 TEST(StoreFaults, ReadBackFailureDuringVerifyAborts) {
   const std::string old = body(500, 1);
   FakeFs fs = card_with(old);

@@ -194,6 +194,27 @@ TEST_F(RunLogTest, CardThatFillsMidRunIsCountedAndGivenUp) {
   EXPECT_EQ(header + 600, fs.text("LOGS/R00001.CSV").size()) << "what fitted is on the card";
 }
 
+// issue store_log.cpp#u2559: a write that errors is "write failed", one cut short is "card full"
+TEST_F(RunLogTest, MidRunWriteErrorIsAWriteFailureNotCardFull) {
+  ASSERT_TRUE(log.open_run("PUSH", "smooth", err, sizeof(err)));
+  for (uint32_t i = 0; i < 5; ++i) log.append(sample(i));
+  fs.fail_at = fs.ops + 1;  // open_append, then the write fails outright
+  fs.fail_mode = FakeFs::FAIL_ERROR;
+  log.service(64);  // 5 lines are more than 64 bytes: one write of 64
+  EXPECT_EQ(1u, log.write_errors());
+  EXPECT_STREQ("write failed on LOGS/R00001.CSV", log.last_error());
+}
+
+TEST_F(RunLogTest, MidRunShortWriteIsCardFull) {
+  ASSERT_TRUE(log.open_run("PUSH", "smooth", err, sizeof(err)));
+  for (uint32_t i = 0; i < 5; ++i) log.append(sample(i));
+  fs.fail_at = fs.ops + 1;  // open_append, then the write stops half way
+  fs.fail_mode = FakeFs::FAIL_SHORT;
+  log.service(64);  // 5 lines are more than 64 bytes: one write of 64
+  EXPECT_EQ(1u, log.write_errors());
+  EXPECT_STREQ("card full: LOGS/R00001.CSV stopped growing", log.last_error());
+}
+
 TEST_F(RunLogTest, FullBufferDropsAndCountsNeverBlocks) {
   ASSERT_TRUE(log.open_run("PUSH", "smooth", err, sizeof(err)));
   uint32_t accepted = 0;

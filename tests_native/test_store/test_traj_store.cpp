@@ -71,6 +71,26 @@ TEST(StoreName, PathsAreUpperCase83) {
   EXPECT_FALSE(store_path_valid("TRAJ/.T0"));
 }
 
+// issue store_name.cpp#u492: a NUL inside the n bytes is no FAT character
+TEST(StoreName, ANulByteInsideTheNameIsNot83) {
+  EXPECT_TRUE(store_is_83("AB", 2));
+  EXPECT_FALSE(store_is_83("A\0B", 3));
+  EXPECT_FALSE(store_is_83("AB\0", 3));
+  EXPECT_TRUE(store_is_83("AB.CS", 5));
+  EXPECT_FALSE(store_is_83("AB.C\0", 5));
+}
+
+// issue store_traj.cpp#u3436: a load step with no load going says why it failed
+TEST(StoreLoad, AStepWithoutALoadSaysSo) {
+  FakeFs fs;
+  TrajStore st;
+  char err[160];
+  ASSERT_TRUE(st.begin(&fs, err, sizeof(err))) << err;
+  strcpy(err, "unchanged");
+  EXPECT_EQ(TrajStore::STEP_FAILED, st.load_step(err, sizeof(err)));
+  EXPECT_STREQ("no load in progress", err);
+}
+
 TEST(StoreCrc, MatchesZlibCheckValue) {
   EXPECT_EQ(0xCBF43926u, ref_crc32("123456789"));  // the reference the tests trust
 }
