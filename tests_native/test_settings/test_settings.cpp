@@ -298,6 +298,17 @@ TEST(Settings, DuplicateKeyIsAnErrorAndNeitherValueCounts) {
   EXPECT_EQ(5, r.s.log_keep);
 }
 
+// issue settings_apply.cpp#u854: a duplicate legacy_interval_ms goes back to the default too
+TEST(Settings, DuplicateLegacyIntervalKeepsTheDefault) {
+  Parsed r;
+  parse(&r, "legacy_interval_ms = 250\nlegacy_interval_ms = 300\n");
+  std::vector<std::string> e = errors(r);
+  ASSERT_EQ(1u, e.size());
+  EXPECT_EQ("PERSEUS.CFG line 2: legacy_interval_ms: given twice (first on line 1): neither is used, the default stays",
+            e[0]);
+  EXPECT_EQ(200u, r.s.legacy_interval_ms);
+}
+
 TEST(Settings, DuplicateLinkKeyDisablesTcpControl) {
   Parsed r;
   parse(&r, std::string("link_key = ") + kKey + "\nlink_key = " + kKey + "\n");
@@ -367,6 +378,17 @@ TEST(Settings, ByteOrderMarkIsSkipped) {
   parse(&r, "\xef\xbb\xbf" "control_hz = 500\n");
   EXPECT_EQ(std::vector<std::string>(), errors(r));
   EXPECT_EQ(500, r.s.control_hz);
+}
+
+// issue settings.cpp#u2274: after a byte-order mark, a bad byte right after it (column 4) is found
+TEST(Settings, BadByteRightAfterAByteOrderMarkIsNamed) {
+  Parsed r;
+  parse(&r, "\xef\xbb\xbf\x7f" "control_hz = 500\nlog_keep = 4\n");
+  std::vector<std::string> e = errors(r);
+  ASSERT_EQ(1u, e.size());
+  EXPECT_EQ("PERSEUS.CFG line 1: byte 0x7f at column 4 is not printable ASCII (line ignored)", e[0]);
+  EXPECT_EQ(100, r.s.control_hz);
+  EXPECT_EQ(4, r.s.log_keep);
 }
 
 TEST(Settings, MissingFileMeansDefaultsWithWifiOff) {
