@@ -355,3 +355,32 @@ TEST(DxlStuffing, RepeatedAndOverlappingPatterns) {
   size_t n = dxl::encode_ping(buf, sizeof buf, 1);
   EXPECT_EQ(10u, n);
 }
+
+// mutant dxl_packet.cpp#u129 (begin() keeping the last packet's bytes): a
+// writer used again starts its pattern search afresh, so a first parameter
+// FD after a packet that ended in FF FF is not stuffed.
+TEST(DxlStuffing, AWriterUsedAgainForgetsTheLastPacketsBytes) {
+  uint8_t buf[32];
+  dxl::PacketWriter w(buf, sizeof buf);
+  w.begin(1, 0x03);
+  w.put(0x00);
+  w.put(0xFF);
+  w.put(0xFF);
+  ASSERT_EQ(13u, w.finish());
+  EXPECT_EQ(build(1, 0x03, {0x00, 0xFF, 0xFF}), enc(13, buf));
+  w.begin(2, 0x03);
+  w.put(0xFD);
+  w.put(0x01);
+  ASSERT_EQ(12u, w.finish());
+  EXPECT_EQ(build(2, 0x03, {0xFD, 0x01}), enc(12, buf));
+  // the same through put16 and put_block, the paths the encoders take
+  w.begin(1, 0x03);
+  w.put16(0xFFFF);
+  ASSERT_EQ(12u, w.finish());
+  w.begin(3, 0x03);
+  const uint8_t d[2] = {0xFD, 0x02};
+  w.put_block(d, 1);
+  w.put(d[1]);
+  ASSERT_EQ(12u, w.finish());
+  EXPECT_EQ(build(3, 0x03, {0xFD, 0x02}), enc(12, buf));
+}

@@ -339,3 +339,31 @@ TEST(DxlDecoder, FuzzRandomBytesStayInBounds) {
   EXPECT_EQ(P, s.events.back());
   EXPECT_EQ(Bytes({1, 2}), s.params.back());
 }
+
+// mutant dxl_status.cpp#u654 (the resync window shifting [3] into [1]): the
+// packet refused for too many parameters is searched for a header in its
+// last four bytes as received, 01 FF FD, not a doubled FF FF FD that a
+// following 00 would complete into a phantom header.
+TEST(DxlDecoder, TheTailOfAnOverflowingPacketIsSearchedAsReceived) {
+  Bytes pk = hex("FF FF FD 00 01 9A 00 55 00");  // LEN 154: 150 parameters declared
+  pk.insert(pk.end(), dxl::MAX_REPLY_DATA - 2, 0x01);
+  pk.push_back(0x01);  // parameter 147
+  pk.push_back(0xFF);  // parameter 148, the last that fits
+  pk.push_back(0xFD);  // parameter 149: refused
+  ASSERT_EQ(8u + 1 + dxl::MAX_REPLY_DATA + 1, pk.size());
+  // what follows would be a packet from ID 2 if FF FF FD had been seen
+  Bytes phantom = build(2, 0x55, {0x00});
+  phantom.erase(phantom.begin(), phantom.begin() + 3);  // 00 02 04 00 55 00 CRC
+  StatusDecoder d;
+  Seen s = feed_all(d, cat({pk, phantom}));
+  ASSERT_EQ((std::vector<StatusDecoder::Event>{M}), s.events);
+  EXPECT_EQ(StatusDecoder::FAULT_PARAMS_OVERFLOW, d.last_fault());
+  EXPECT_FALSE(d.in_packet());
+  EXPECT_EQ(4u + phantom.size(), d.garbage_bytes());  // 01 01 FF FD, then the phantom's bytes
+  EXPECT_EQ(0u, d.packets());
+  // and the next real packet is found
+  s = feed_all(d, status(3, 0, {7}));
+  ASSERT_EQ((std::vector<StatusDecoder::Event>{P}), s.events);
+  EXPECT_EQ(3, s.ids[0]);
+  EXPECT_EQ(Bytes{7}, s.params[0]);
+}
