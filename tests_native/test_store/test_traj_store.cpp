@@ -716,7 +716,9 @@ TEST_P(StoreTest, AnUploadOfWholeSectorsIsCheckedOnceToTheEnd) {
     }
     EXPECT_FALSE(store.upload_check_behind()) << "all read before the commit";
     EXPECT_EQ(data.size(), store.upload_checked());
-    if (!refuse) EXPECT_EQ(data, s.data);
+    if (!refuse) {
+      EXPECT_EQ(data, s.data);
+    }
     for (int i = 0; i < 5; ++i) store.upload_check_step();  // nothing left to take: no harm
     EXPECT_TRUE(store.upload_checking());
     TrajStore::Step r;
