@@ -448,5 +448,33 @@ TEST_F(AppTest, EndOfRunIsToldEvenWhenLoopWasHeldUpForTheWholeRun) {
   EXPECT_FALSE(rig.wait_event("run finished", 1000).empty());
 }
 
+// n waypoints 40 ms apart from the rest pose: R0 eases out 200 counts and stops.
+std::string paced_file(int n) {
+  std::vector<std::vector<int> > rows;
+  for (int k = 0; k < n; ++k)
+    rows.push_back({k * 40, 2048 + static_cast<int>(std::lround(100.0 * (1.0 - std::cos(3.14159265 * k / (n - 1))))),
+                    2048, 2048, 500});
+  return ptrj(rows);
+}
+
+// The "* run waypoint" events told for a run of `name` (the run is waited out).
+size_t waypoint_events_of_run(AppRig& rig, const char* name) {
+  size_t from = rig.con.lines().size();
+  Reply r = rig.command(std::string("run ") + name);
+  EXPECT_TRUE(r.ok()) << r.final_line;
+  std::string end = rig.wait_event("run finished", 1000);
+  EXPECT_FALSE(end.empty()) << "no finish";
+  return rig.lines_since(from, "* run waypoint name=").size();
+}
+
+// mutant app_run.cpp#u1127: up to 50 waypoints every one is told, from 51 on none
+TEST_F(AppTest, WaypointEventsAreToldUpToFiftyWaypointsOnly) {
+  ASSERT_TRUE(rig.boot()) << rig.con.lines().back();
+  ASSERT_TRUE(starts(rig.put("FIFTY", paced_file(50)), "ok stored"));
+  ASSERT_TRUE(starts(rig.put("FIFTY1", paced_file(51)), "ok stored"));
+  EXPECT_EQ(50u, waypoint_events_of_run(rig, "FIFTY"));
+  EXPECT_EQ(0u, waypoint_events_of_run(rig, "FIFTY1"));
+}
+
 }  // namespace
 }  // namespace apptest

@@ -126,6 +126,17 @@ TEST_F(AppTest, ControlPeriodFollowsTheReadBringUpChose) {
   EXPECT_TRUE(st.has("rate_hz=" + std::to_string(1000000u / sync_period))) << st.all();
 }
 
+// mutant app_reply.cpp#u1849: a known older firmware is named by its number only
+TEST_F(AppTest, StatusNamesTheActuatorAndFirmwareThatKeepTheSlowerRead) {
+  rig.board.servo_bus.servo(2).table[chaintest::A_FIRMWARE] = 44;   // no Fast Sync Read
+  ASSERT_TRUE(rig.boot());
+  Reply st = rig.command("status");
+  ASSERT_TRUE(st.ok()) << st.all();
+  std::string first = st.line_with("board=");
+  EXPECT_TRUE(has(first, " bus_read=sync (R1 firmware 44 < 45)")) << first;
+  EXPECT_FALSE(has(first, "unknown")) << first;
+}
+
 TEST_F(AppTest, ConfiguredIdsAreTheChainsAndTheFilesIds) {
   // the actuators answer as 5..8 and the configuration says so
   FakeBus& b = rig.board.servo_bus;
