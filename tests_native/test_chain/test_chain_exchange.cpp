@@ -226,6 +226,18 @@ TEST_F(ChainTest, FeedbackValidOnlyOnceEveryChannelWasRead) {
   EXPECT_FALSE(rig.fb.fresh);
 }
 
+// mutant chain_cycle.cpp#u393: the counts start at zero, not at "every reply bad"
+TEST_F(ChainTest, ReadsBeforeAnyBringUpStartWithCleanCounts) {
+  rig.cycle();  // the first read
+  ASSERT_TRUE(rig.next_fresh());
+  EXPECT_TRUE(rig.fb.valid);
+  for (int ch = 0; ch < 4; ++ch) {
+    EXPECT_TRUE(rig.fb.read_ok[ch]) << "channel " << ch;
+    EXPECT_EQ(0, rig.fb.misses[ch]) << "channel " << ch;
+    EXPECT_EQ(0, rig.fb.corrupt[ch]) << "channel " << ch;
+  }
+}
+
 TEST_P(Exchange, SecondSendWhileReadingIsIgnored) {
   rig.out.write_goals = false;
   rig.run_cycles(2);

@@ -136,6 +136,27 @@ TEST_F(Jobs, RebootClearsALatchedError) {
   EXPECT_TRUE(rig.fb.read_ok[1]);
 }
 
+// mutant chain_job.cpp#u681: the plan's wait is in milliseconds (kReboot waits
+// 500 ms after the Reboot before the bring-up talks to the actuators again)
+TEST_F(Jobs, RebootWaitsHalfASecondBeforeTheBringUp) {
+  rig.out.write_goals = false;
+  rig.run_cycles(3);
+  size_t first = rig.bus.packets.size();
+  ChainJobResult r = rig.run_job(JOB_REBOOT);
+  ASSERT_TRUE(r.ok) << r.message;
+  ASSERT_EQ(4u, rig.bus.count(I_REBOOT));
+  size_t last_reboot = first;
+  for (size_t k = first; k < rig.bus.packets.size(); ++k)
+    if (rig.bus.packets[k].inst == I_REBOOT) last_reboot = k;
+  ASSERT_EQ(I_REBOOT, rig.bus.packets[last_reboot].inst);
+  ASSERT_LT(last_reboot + 1, rig.bus.packets.size());
+  const PacketRec& next = rig.bus.packets[last_reboot + 1];
+  EXPECT_EQ(I_PING, next.inst) << "the bring-up comes next";
+  uint32_t gap = next.t_end - rig.bus.packets[last_reboot].t_end;
+  EXPECT_GE(gap, 500000u);
+  EXPECT_LT(gap, 500000u + 3 * rig.period_us);
+}
+
 TEST_F(Jobs, JobsCarryOnWhenThePortTakesPacketsInPieces) {
   rig.bus.tx_capacity = 8;
   ChainJobResult r = rig.run_job(JOB_TORQUE_ON);
