@@ -293,6 +293,22 @@ TEST(MotionEvents, SmoothRunEventsInOrder) {
   EXPECT_EQ((int32_t)rig.ex.summary().actual_ms, rig.events.back().detail);
 }
 
+// mutant motion_executor.cpp#u2535 (time and channel swapped in the emit)
+TEST(MotionEvents, StartedEventIsStampedAtTheFirstCycleWithNoChannel) {
+  Rig rig;
+  start_push(&rig, 0, MODE_STEP);
+  rig.tick();
+  ASSERT_EQ(2u, rig.events.size());
+  EXPECT_EQ(EV_APPROACHED, rig.events[1].type) << "placed at waypoint 0: no approach";
+  const MotionEvent& e = rig.events[0];
+  EXPECT_EQ(EV_STARTED, e.type);
+  EXPECT_EQ(0u, e.t_ms) << "the first cycle runs when the run starts";
+  EXPECT_EQ(MOTION_CHANNEL_NONE, e.channel);
+  EXPECT_EQ(CAUSE_NONE, e.cause);
+  EXPECT_EQ(0, e.waypoint);
+  EXPECT_EQ(MODE_STEP, e.detail);
+}
+
 TEST(MotionEvents, SummaryOfAFinishedRun) {
   Rig rig;
   start_push(&rig, 0);
