@@ -102,11 +102,13 @@
 // computes after (App::control_cycle), so only its first part precedes the
 // first byte: collecting the replies and encoding the two packets. Measured
 // on the Due image in the virtual Due (tools/virtual_due/budget.py, the
-// steady cycle's first start bit after the interrupt's entry): 38.4 us with
-// Fast Sync Read, 62.6 us with Sync Read (four replies to take) at the cost
-// model's low bound, 62.7 / 99.2 us at its high bound; the period assumes the
-// low bound + 30 % (the flash accelerator makes most fetches near the low
-// bound). The rest of its CPU time
+// steady cycle's first start bit after the interrupt's entry, worst over its
+// workloads): 43.8 us with Fast Sync Read (the console's line full), 41.1 us
+// with Sync Read (four replies taken in turn) at the cost model's low bound,
+// 70.2 / 63.8 us at its high bound. The period assumes 50 us (the low bound
+// + 14 %: the flash accelerator keeps most fetches near the low bound) and
+// 82 us for Sync Read (above both bounds since its replies are taken in
+// turn, stuffed ones too). The rest of its CPU time
 // (the budget of one cycle: 8 400 cycles at 84 MHz) overlaps the exchange,
 // and the period must still hold all of it. Each status packet's (and Fast
 // Sync Read section's) reply latency beyond RDT, ~20 us measured on AX-12 at
