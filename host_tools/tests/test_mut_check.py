@@ -35,3 +35,12 @@ def test_a_count_of_4095_is_a_position_in_a_file_and_4096_is_not():
 def test_clearances_are_said_in_mm_with_one_decimal_rounded_half_up():
     assert [chk._mm_text(um) for um in (1234, 1250, 1249, 0, -30, 29999)] == ["1.2", "1.3", "1.2", "0.0", "0.0",
                                                                             "30.0"]
+
+
+def test_the_report_header_gives_waypoints_and_duration_in_seconds():
+    """The first report line: source, waypoint count, duration_ms / 1000 to 3 decimals."""
+    rows = [[2048, 2048, 2048, 1]] * 3
+    tr = Trajectory(t_ms=[0, 1000, 2500], counts=[list(r) for r in rows], source="HOLD")
+    assert chk.report(tr, chk.check(tr)).split("\n") == ["HOLD: 3 waypoints, 2.500 s", "SAFE: no violation"]
+    tr.legacy = True
+    assert chk.report(tr, []).split("\n")[0] == "HOLD: 3 waypoints, 2.500 s (legacy timing)"

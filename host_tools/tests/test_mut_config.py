@@ -52,3 +52,11 @@ def test_the_bus_takes_the_xh430_rates_the_due_can_drive():
         "'3000001' is not a Dynamixel rate (expected 9600, 57600, 115200, 1000000, 2000000, 3000000)"]
     assert _errors("bus_baud = 4500000\n") == [
         "'4500000' is beyond the Due's USART (expected 9600, 57600, 115200, 1000000, 2000000, 3000000)"]
+
+
+def test_the_root_offset_is_0_to_500_mm_and_never_negative():
+    assert _errors("root_offset_mm = 0\n") == []
+    assert _errors("root_offset_mm = 500\n") == []
+    assert _errors("root_offset_mm = 501\n") == ["501 is out of range (expected 0..500)"]
+    assert _errors("root_offset_mm = -1\n") == ["'-1' is not a whole number (expected 0..500)"]
+    assert "root_offset_mm" not in config.parse("root_offset_mm = -1\n").values

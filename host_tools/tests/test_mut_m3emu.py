@@ -305,3 +305,32 @@ def test_the_cost_tables_cover_the_whole_512_kb_flash_of_the_sam3x8e(tmp_path):
         code = {last: ("nop", "", 2)}
     c = m3emu.Counting(None, _Img(), m3emu.build_hook(str(tmp_path)), count=False)
     assert c._tabs[0][(last - 0x00080000) >> 1] == 2
+
+
+EXIDX_C = """int sink;
+void __aeabi_unwind_cpp_pr0(void) {}
+int twice(int x) { return 2 * x; }
+void Reset_Handler(void) { sink = twice(sink); for (;;) {} }
+"""
+EXIDX_LD = """ENTRY(Reset_Handler)
+SECTIONS { .text 0x80000 : { *(.text*) } .ARM.exidx : { *(.ARM.exidx*) } .bss : { *(.bss*) *(COMMON) } }
+"""
+
+
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")
+def test_the_image_loads_its_pt_load_segment_and_not_the_unwind_table_header(tmp_path):
+    """Image.segments: the PT_LOAD segments only, not the linker's PT_ARM_EXIDX header over the unwind table."""
+    import subprocess
+    from elftools.elf.elffile import ELFFile
+    (tmp_path / "a.c").write_text(EXIDX_C)
+    (tmp_path / "a.ld").write_text(EXIDX_LD)
+    elf = str(tmp_path / "a.elf")
+    subprocess.run(["arm-none-eabi-gcc", "-mcpu=cortex-m3", "-mthumb", "-O1", "-funwind-tables", "-nostdlib",
+                    "-T", str(tmp_path / "a.ld"), str(tmp_path / "a.c"), "-o", elf], check=True)
+    with open(elf, "rb") as f:
+        segs = [(s["p_type"], s["p_paddr"], s["p_filesz"], s.data()) for s in ELFFile(f).iter_segments()]
+    assert sorted(s[0] for s in segs) == ["PT_ARM_EXIDX", "PT_LOAD"]
+    assert all(s[2] > 0 for s in segs)                     # both hold bytes: only the type tells them apart
+    load = next(s for s in segs if s[0] == "PT_LOAD")
+    assert load[1] == 0x80000
+    assert m3emu.Image(elf).segments == [(0x80000, load[3])]

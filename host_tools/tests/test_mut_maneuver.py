@@ -45,3 +45,12 @@ def test_the_ids_line_takes_four_different_ids_and_refuses_a_repeat():
     for bad in ("ids 5 6 6 8", "ids 5 6 7", "ids 5 6 7 253"):
         with pytest.raises(FileFormatError, match="ids: expected 4 different IDs 0..252"):
             man.parse_maneuver(bad + "\n" + BASE)
+
+
+def test_a_pose_angle_just_below_minus_180_degrees_is_refused():
+    """The lower bound is -180 exclusive: -180.5 is refused, -179.5 is taken."""
+    with pytest.raises(FileFormatError, match=r"R2 angle -180\.5 deg: expected -180 < angle < 180") as e:
+        man.parse_maneuver(BASE.replace("pose 1.0 30 -60 90", "pose 1.0 30 -60 -180.5"))
+    assert e.value.line == 5
+    m = man.parse_maneuver(BASE.replace("pose 1.0 30 -60 90", "pose 1.0 30 -60 -179.5"))
+    assert m.poses[1].deg[2] == -179.5

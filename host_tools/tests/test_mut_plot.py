@@ -82,3 +82,13 @@ def test_a_runs_plan_is_drawn_from_the_runs_start_to_its_end(monkeypatch, tmp_pa
     ts, counts = drawn["overlay"]
     assert (ts[0], ts[-1]) == pytest.approx((t0, t0 + 1.25))
     assert counts[0] == pytest.approx([2048, 2048, 2048, 1])
+
+
+def test_the_arm_snapshots_label_the_first_and_the_last_instant(monkeypatch, tmp_path):
+    """Of the 9 snapshots (0 to 1.25 s) only the first and the last carry a time label."""
+    fig = _plotted(monkeypatch, tmp_path)
+    ax = [a for a in fig.axes if a.get_xlabel() == "x along the face (m)"][0]
+    arms = [ln for ln in ax.get_lines() if ln.get_marker() == "o"]
+    assert len(arms) == 9
+    assert [ln.get_label() for ln in arms if not ln.get_label().startswith("_")] == ["t = 0.00 s", "t = 1.25 s"]
+    assert arms[0].get_label() == "t = 0.00 s" and arms[-1].get_label() == "t = 1.25 s"
