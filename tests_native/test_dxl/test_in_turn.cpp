@@ -162,6 +162,14 @@ TEST(ExpectedStatus, TakesItsStuffedFormUnstuffed) {
   const Bytes plain = status(3, 0, feedback(-3, 2048, 5));
   EXPECT_EQ(0u, dxl::whole_expected_stuffed(plain.data(), plain.size(), e, out)) << "not stuffed";
   EXPECT_EQ(0u, dxl::whole_expected_stuffed(status(4, 0, f).data(), 22, e, out)) << "another ID";
+  for (uint8_t inst : {0x54, 0x56, 0x82}) {   // not a status packet, its CRC made good
+    Bytes other = stuffed;
+    other[7] = inst;
+    const uint16_t oc = ref_crc(other, other.size() - 2);
+    other[20] = (uint8_t)oc;
+    other[21] = (uint8_t)(oc >> 8);
+    EXPECT_EQ(0u, dxl::whole_expected_stuffed(other.data(), other.size(), e, out)) << "instruction " << (int)inst;
+  }
   const Bytes shorter = status(3, 0, Bytes(f.begin(), f.end() - 1));
   EXPECT_EQ(0u, dxl::whole_expected_stuffed(shorter.data(), shorter.size(), e, out)) << "9 parameters";
   for (size_t i = 4; i < stuffed.size(); ++i) {
