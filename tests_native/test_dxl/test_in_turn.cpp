@@ -162,6 +162,11 @@ TEST(ExpectedStatus, TakesItsStuffedFormUnstuffed) {
   const Bytes plain = status(3, 0, feedback(-3, 2048, 5));
   EXPECT_EQ(0u, dxl::whole_expected_stuffed(plain.data(), plain.size(), e, out)) << "not stuffed";
   EXPECT_EQ(0u, dxl::whole_expected_stuffed(status(4, 0, f).data(), 22, e, out)) << "another ID";
+  dxl::ExpectedStatus none;   // a reply without parameters: nothing to stuff
+  dxl::set_expected_status(&none, 3, 0);
+  const Bytes empty = status(3, 0, Bytes());
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(empty.data(), empty.size(), none, out)) << "no parameters";
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(stuffed.data(), 11, e, out)) << "less than a packet";
   for (uint8_t inst : {0x54, 0x56, 0x82}) {   // not a status packet, its CRC made good
     Bytes other = stuffed;
     other[7] = inst;
