@@ -183,3 +183,48 @@ def test_the_device_accepts_a_file_with_the_verdict_line(tmp_path, capsys):
     capsys.readouterr()
     assert "# torque-check ok" in out.read_text()
     assert device_accepts(out, "smooth")
+
+
+def _short(end_ms):
+    z = tq.units.JOINT_ZERO
+    return trj.Trajectory(t_ms=[0, 15, end_ms], counts=[[z, z, z, 1000], [z + 5, z - 5, z + 3, 1000],
+                                                        [z + 6, z - 12, z + 10, 1000]])
+
+
+def test_planned_motion_smooths_from_eight_samples_on():
+    """Under 8 samples (30 ms at 5 ms) the plan is the PCHIP curve itself; from 8 (35 ms) the smoothed fit."""
+    for end_ms, n, smoothed in ((30, 7, False), (35, 8, True)):
+        traj = _short(end_ms)
+        t, q, qd, qdd, _ = tq.planned_motion(traj, tq.DT_S, 1.0)
+        t0, q0, qd0, qdd0, _ = tq.planned_motion(traj, tq.DT_S, 0)
+        assert len(t) == len(t0) == n
+        assert t == pytest.approx(np.arange(n) * tq.DT_S)
+        off = np.abs(q - q0).max() / tq.RAD_PER_COUNT
+        if smoothed:
+            assert 0.01 < off <= 1.0                        # moved off the curve, within one count
+            assert np.abs(qd - qd0).max() > 0.01 * np.abs(qd0).max()
+        else:
+            assert off == 0.0 and np.array_equal(qd, qd0) and np.array_equal(qdd, qdd0)
+
+
+def test_planned_motion_keeps_within_one_count_of_the_curve(swing15):
+    """The smoothed swing stays within RESOLUTION_COUNTS (one count, in rad) of its PCHIP curve."""
+    t, q, _, qdd, _ = tq.planned_motion(swing15)
+    _, q0, _, qdd0, _ = tq.planned_motion(swing15, tq.DT_S, 0)
+    assert len(t) == 301
+    off = np.abs(q - q0).max(axis=0) / tq.RAD_PER_COUNT
+    assert np.all(off <= 1.0) and np.all(off > 0.5)
+    # and it is smoother: well under the exact curve's peak acceleration
+    assert np.all(np.abs(qdd).max(axis=0) < 0.5 * np.abs(qdd0).max(axis=0))
+
+
+def test_planned_motion_of_a_zigzag_keeps_within_one_count_of_the_curve():
+    """R0 and R1 turning back at every waypoint (no single quintic fits): still within one count."""
+    z = tq.units.JOINT_ZERO
+    zig = trj.Trajectory(t_ms=[200 * k for k in range(6)],
+                         counts=[[z + 40 * (k % 2), z - 30 * (k % 2), z + 20 * k, 1000] for k in range(6)])
+    t, q, _, _, _ = tq.planned_motion(zig)
+    _, q0, _, _, _ = tq.planned_motion(zig, tq.DT_S, 0)
+    assert len(t) == 201
+    off = np.abs(q - q0).max(axis=0) / tq.RAD_PER_COUNT
+    assert np.all(off <= 1.0) and np.all(off > 0.1)

@@ -10,3 +10,15 @@ def test_a_square_plates_inertia_is_that_of_a_box():
     m, a, t = 1.5, 0.30, 0.02
     izz = m * (a * a + a * a) / 12
     assert bodies.plate_inertia(m, izz, t) == pytest.approx((m * (a * a + t * t) / 12, m * (a * a + t * t) / 12, izz))
+
+
+def test_the_bases_centre_of_mass_is_at_its_frames_origin():
+    """The base (a square plate centred on its frame) carries its mass at (0, 0, 0), in the URDF too."""
+    import xml.etree.ElementTree as ET
+    from perseus import urdf
+    base = bodies.chain()[0]
+    assert (base.frame, base.parent, base.joint) == ("base", None, None)
+    assert base.com == (0.0, 0.0, 0.0) and base.centre == (0.0, 0.0, 0.0)
+    link = [x for x in ET.fromstring(urdf.urdf_text()).iter("link") if x.get("name") == "base"]
+    assert len(link) == 1
+    assert link[0].find("inertial").find("origin").get("xyz") == "0.0 0.0 0.0"

@@ -44,3 +44,15 @@ def test_the_report_header_gives_waypoints_and_duration_in_seconds():
     assert chk.report(tr, chk.check(tr)).split("\n") == ["HOLD: 3 waypoints, 2.500 s", "SAFE: no violation"]
     tr.legacy = True
     assert chk.report(tr, []).split("\n")[0] == "HOLD: 3 waypoints, 2.500 s (legacy timing)"
+
+
+def test_a_negative_waypoint_index_is_the_tangent_counted_from_the_end():
+    """check_tangent takes k as Python indexes: -2 is the second to last waypoint, -1 the last (0)."""
+    t = [0, 100, 250, 400, 600]
+    c = [2000, 2100, 2300, 2350, 2360]
+    n = len(t)
+    inner = [chk.check_tangent(t, c, k) for k in range(1, n - 1)]
+    assert all(v > 0 for v in inner)
+    assert chk.check_tangent(t, c, -2) == inner[-1] == chk.check_tangent(t, c, n - 2)
+    assert chk.check_tangent(t, c, -3) == inner[-2]
+    assert chk.check_tangent(t, c, -1) == 0.0 == chk.check_tangent(t, c, n - 1)

@@ -97,6 +97,29 @@ def test_run_says_what_the_arm_answered_and_how_the_run_ended(monkeypatch, capsy
                                                     "arm: run finished: cycles=2000 log=-"]
 
 
+def test_run_with_log_out_fetches_the_runs_log_and_says_where_it_went(monkeypatch, capsys, tmp_path):
+    import contextlib
+    import types
+    import push_traj
+    fetched = []
+
+    class _Link(object):
+        def command(self, line, timeout=None):
+            return types.SimpleNamespace(text="started PUSH planned_ms=2000")
+
+    out = str(tmp_path / "run.csv")
+    monkeypatch.setattr(arm, "connect", lambda a, need_key: contextlib.nullcontext(_Link()))
+    monkeypatch.setattr(push_traj, "follow_run", lambda link, name, timeout, quiet: (
+        "finished", {"cycles": "2000", "log": "R00012"}, None))
+    monkeypatch.setattr(arm, "fetch_log", lambda link, name, path: fetched.append((name, path)) or
+                        types.SimpleNamespace(rows=[None] * 2001))
+    assert arm.run_main(["PUSH", "--host", "arm", "--key-file", "k", "--log-out", out]) == 0
+    assert fetched == [("R00012", out)]
+    assert capsys.readouterr().out.splitlines() == ["arm: started PUSH planned_ms=2000",
+                                                    "arm: run finished: cycles=2000 log=R00012",
+                                                    "arm: log R00012 saved to %s (2001 samples)" % out]
+
+
 def test_stop_over_udp_prints_the_arms_answer(monkeypatch, capsys):
     asked = []
     monkeypatch.setattr(arm, "udp_stop", lambda host, port, timeout: asked.append((host, port)) or "ok stopped")

@@ -334,3 +334,37 @@ def test_the_image_loads_its_pt_load_segment_and_not_the_unwind_table_header(tmp
     load = next(s for s in segs if s[0] == "PT_LOAD")
     assert load[1] == 0x80000
     assert m3emu.Image(elf).segments == [(0x80000, load[3])]
+
+
+def test_the_upload_run_counts_200_loop_calls_after_stop(monkeypatch):
+    """measure_upload: put, data, run, 1000 calls of running, `stop`, then 0.2 s (200 loop() calls) more."""
+    typed, phases = [], []
+
+    class _Bench(object):
+        def __init__(self, elf, servo_firmware=52, log=None):
+            self.out_text = "* chain ok bring-up\n"
+            self.phase, self.profile_on = "", False
+
+        def type(self, data):
+            typed.append(data)
+            text = data.decode() if isinstance(data, bytes) else data
+            if text.startswith("put BIG "):
+                self.out_text += "ok ready BIG\n"
+            elif text.startswith("PTRJ 1"):
+                self.out_text += "ok stored BIG\n"
+            elif text == "run BIG smooth\n":
+                self.out_text += "ok run BIG\n* run started\n"
+
+        def run(self, driver):
+            while driver(self):
+                phases.append(self.phase)
+            phases.append(self.phase)
+
+    monkeypatch.setattr(m3emu, "Bench", _Bench)
+    b, s, size = m3emu.measure_upload("bench.elf", waypoints=12, step_ms=100, run_s=1.0)
+    assert s.failure is None and size == len(typed[1])
+    assert [x if isinstance(x, str) else "<data>" for x in typed] == [
+        m3emu.put_line("BIG", typed[1]), "<data>", "run BIG smooth\n", "stop\n"]
+    assert phases.count("running") == 1000
+    assert phases.count("stop") == 200
+    assert phases[-1] == "stop"

@@ -58,3 +58,13 @@ def test_the_coast_holds_the_last_goal_of_a_smooth_drive():
     r = sim.simulate(sim.Drive("smooth", t, g, float(t[-1])), "free", coast_s=1.0)
     r0_counts = units.JOINT_ZERO + r.joints[-1, 0] / sim.RAD_PER_COUNT
     assert r0_counts == pytest.approx(g[-1, 0], abs=10)           # the goal before it is 40 counts off
+
+
+@pytest.mark.parametrize("scenario", ["rail", "static-fss"])
+def test_a_gripper_open_from_the_start_never_pushes_so_the_contact_is_lost_at_once(scenario):
+    """The pad resting against the FSS with no force is no contact: contact_lost_s is release_s."""
+    t = np.arange(0, 0.3, 0.001)
+    g = np.tile([2560, 1024, 2560, 300], (len(t), 1)).astype(float)    # the push preset's start, gripper open
+    r = sim.simulate(sim.Drive("smooth", t, g, float(t[-1])), scenario, coast_s=0.3)
+    assert r.release_s == 0.0
+    assert r.contact_lost_s == 0.0

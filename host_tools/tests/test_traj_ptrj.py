@@ -297,3 +297,10 @@ def test_legacy_too_many_states():
 def test_legacy_timing_too_long():
     with pytest.raises(FileFormatError, match="beyond"):
         trj.read(LEGACY, interval_ms=2_000_000)
+
+
+def test_legacy_timing_too_long_names_the_last_states_time():
+    """The refusal gives the time of the last state, not of the one before it."""
+    with pytest.raises(FileFormatError) as e:
+        trj.read(LEGACY, interval_ms=2_000_000, source="old.txt")     # 3 states: 0, 2e6, 4e6 ms
+    assert str(e.value) == "old.txt: timing gives 4000000 ms, beyond 3600000 ms"
