@@ -228,3 +228,28 @@ def test_planned_motion_of_a_zigzag_keeps_within_one_count_of_the_curve():
     assert len(t) == 201
     off = np.abs(q - q0).max(axis=0) / tq.RAD_PER_COUNT
     assert np.all(off <= 1.0) and np.all(off > 0.1)
+
+
+def _fake_torque_check(calls, a):
+    """torque_check of a motion whose worst share of the curve is a / k^2 at time scale k."""
+    import types
+
+    def check(traj, params=None, settings=tq.SETTINGS):
+        calls.append(traj)
+        return types.SimpleNamespace(worst=types.SimpleNamespace(worst_fraction=a / (traj * traj)))
+    return check
+
+
+def test_fit_scale_gives_up_at_twenty_times_as_long_by_default(monkeypatch, p):
+    """The default max_scale is 20: a motion needing 20.5 times is refused, naming 20."""
+    calls = []
+    monkeypatch.setattr(tq, "torque_check", _fake_torque_check(calls, 0.5 * 20.5 ** 2))
+    with pytest.raises(ValueError) as e:
+        tq.fit_scale(lambda k: k, 0.5, params=p)
+    assert str(e.value) == ("no timing up to 20 times as long keeps every joint under 50 % of the servo's "
+                            "curve (53 % at 20 times)")
+    assert calls == [1.0, 20.0]
+    # given room to 21 times, the same motion fits just above 20.5 times
+    k, rep = tq.fit_scale(lambda k: k, 0.5, params=p, max_scale=21.0)
+    assert 20.5 <= k <= 20.5 * 1.02
+    assert rep.worst.worst_fraction <= 0.5

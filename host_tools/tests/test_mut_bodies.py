@@ -22,3 +22,13 @@ def test_the_bases_centre_of_mass_is_at_its_frames_origin():
     link = [x for x in ET.fromstring(urdf.urdf_text()).iter("link") if x.get("name") == "base"]
     assert len(link) == 1
     assert link[0].find("inertial").find("origin").get("xyz") == "0.0 0.0 0.0"
+
+
+def test_a_body_is_immutable_and_hashable():
+    """Body is a frozen dataclass: its fields cannot be reassigned and equal bodies hash alike."""
+    import dataclasses
+    base = bodies.chain()[0]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        base.mass = 0.0
+    assert base.mass == bodies.chain()[0].mass
+    assert hash(base) == hash(bodies.chain()[0])

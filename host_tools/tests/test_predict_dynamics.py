@@ -418,3 +418,14 @@ def test_base_peaks_have_no_edge_artefacts():
     p = base_peaks(t, v1, 2.0)
     assert p["lin_acc_m_s2"] < 1e-6 and p["ang_acc_rad_s2"] < 1e-6
     assert p["ang_jerk_rad_s3"] < 1e-3
+
+
+def test_toro_variants_report_prints_table7_as_published():
+    """The report's first row is the thesis' Table 7 (R2 final 13.1 deg), as docs/dynamics.md shows it."""
+    from perseus.dynamics import toro
+    lines = toro.variants_report().split("\n")
+    assert lines[0] == ("run                                                   aCoM dX  aCoM dY  cCoM dX cBase dY  "
+                        "cCoM dY     R1_f     R2_f     R3_f")
+    assert lines[1] == ("published (Table 7)                                    0.0620   0.0160   0.1680   0.0080  "
+                        "      -     4.47    13.10     9.72")
+    assert len(lines) == 6
