@@ -68,3 +68,12 @@ def test_a_gripper_open_from_the_start_never_pushes_so_the_contact_is_lost_at_on
     r = sim.simulate(sim.Drive("smooth", t, g, float(t[-1])), scenario, coast_s=0.3)
     assert r.release_s == 0.0
     assert r.contact_lost_s == 0.0
+
+
+def test_a_phase_row_gives_its_duration_rounded_to_the_microsecond():
+    """phase_row's dt_s is t1 - t0 rounded to 6 decimals (1 us), not 5."""
+    t = np.array([0.0, 0.1234567, 0.2])
+    z = np.zeros((3, 3))
+    row = sim.phase_row("actuation", 0.0, 0.1234567, t, z, None, z[:, :2], z)
+    assert row["dt_s"] == 0.123457
+    assert row["name"] == "actuation" and row["v2_dx_m"] is None

@@ -36,3 +36,17 @@ def test_the_rail_is_drawn_across_the_last_link_at_the_gripper():
     assert np.linalg.norm(along) == pytest.approx(0.6)
     assert (seg[0] + seg[1]) / 2 == pytest.approx(tip)
     assert viz._static(SimpleNamespace(scenario="free", v1=res.v1, joints=joints), p) == []
+
+
+def test_a_gif_has_each_frame_once_at_the_frame_rate(tmp_path):
+    """animate's GIF holds exactly the frames it reports, each shown 1000/fps ms
+    (the first frame is not appended a second time)."""
+    from PIL import Image, ImageSequence
+    from perseus.dynamics.scenarios import toro_in_world, toro_result
+    path = tmp_path / "t.gif"
+    n = viz.animate(toro_in_world(toro_result()), str(path), fps=10)
+    assert n >= 40
+    with Image.open(path) as im:
+        durations = [f.info["duration"] for f in ImageSequence.Iterator(im)]
+    assert len(durations) == n
+    assert durations == [100] * n
