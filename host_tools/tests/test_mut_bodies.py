@@ -32,3 +32,15 @@ def test_a_body_is_immutable_and_hashable():
         base.mass = 0.0
     assert base.mass == bodies.chain()[0].mass
     assert hash(base) == hash(bodies.chain()[0])
+
+
+def test_the_gripper_joint_is_immutable_and_hashable():
+    """GripperJoint is a frozen dataclass too: the joint read from params.json cannot be changed
+    by whoever holds it, and equal joints hash alike (a set or dict key)."""
+    import dataclasses
+    g = bodies.gripper_joint()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        g.parent = "base"
+    assert g.parent == bodies.gripper_joint().parent
+    assert hash(g) == hash(bodies.gripper_joint())
+    assert len({g, bodies.gripper_joint()}) == 1
