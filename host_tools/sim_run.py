@@ -23,14 +23,15 @@ import csv
 import json
 import os
 import re
-import signal
 import subprocess
 import sys
+import threading
 import time
 
 import shutil
 
 from perseus import trajectory as trj
+from perseus.stopsignals import stop_on_signals
 from perseus.simarm import SimArm, SimError
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -217,27 +218,16 @@ def claim_out(out):
         shutil.rmtree(os.path.join(out, "rig"))
 
 
-class _Stopped(Exception):
-    """SIGINT, SIGTERM or SIGHUP reached `perseus sim --serve`."""
-
-
-def _stop_on_signal(signum, frame):
-    raise _Stopped(signal.Signals(signum).name)
-
-
 def serve(out, binary, tcp_port):
-    # Ctrl-C, kill and a closed terminal all stop the arm and its two processes: handlers set
-    # here, since a shell starting us in the background leaves SIGINT ignored (Python then
-    # raises no KeyboardInterrupt), and SIGTERM's default would orphan the firmware and emulator
-    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(s, _stop_on_signal)
+    # Ctrl-C, kill and a closed terminal all stop the arm and its two processes (stopsignals)
+    stop_on_signals()
     arm = SimArm(os.path.join(out, "rig"), binary=binary, tcp_port=tcp_port, record=False)
     try:
         arm.start()
     except SimError as e:
         log("FAILED: %s" % e)
         return 1
-    except _Stopped:
+    except KeyboardInterrupt:
         arm.stop()
         log("stopped while the simulated arm started")
         return 0
@@ -250,7 +240,7 @@ def serve(out, binary, tcp_port):
             time.sleep(0.5)
         log("FAILED: the simulated arm stopped (firmware %s, emulator %s)" % (arm.fw.poll(), arm.emu.poll()))
         return 1
-    except (KeyboardInterrupt, _Stopped):
+    except KeyboardInterrupt:
         log("stopping the simulated arm")
         return 0
     finally:
@@ -282,6 +272,8 @@ def main(argv=None):
         return 2
     if a.serve:
         return serve(out, binary, a.tcp_port)
+    if threading.current_thread() is threading.main_thread():
+        stop_on_signals()   # a killed `make sim` stops its firmware and emulator too
     traj_path = os.path.join(out, "%s.ptj" % a.preset)
 
     log("generating the %s maneuver" % a.preset)

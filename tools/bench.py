@@ -1259,4 +1259,10 @@ def closing_line(rows, failures, strict, rc):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from perseus.stopsignals import stop_on_signals
+    stop_on_signals()   # Ctrl-C, kill or a closed terminal: the rigs' finally blocks stop their processes
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt as e:
+        log("stopped by %s: no table written; the processes it started are stopped" % (e or "SIGINT"))
+        sys.exit(130)
