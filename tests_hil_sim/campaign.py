@@ -1373,4 +1373,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    from perseus.stopsignals import stop_on_signals
+    stop_on_signals()   # killed mid-campaign: each rig's finally stops its firmware and emulator
     sys.exit(main())

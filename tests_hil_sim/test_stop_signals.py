@@ -1,7 +1,8 @@
 """Host tools that start the firmware and the servo emulator stop them when they are stopped:
 Ctrl-C, `kill` and a closed terminal alike, also when a background shell started the tool with
-SIGINT ignored (perseus.stopsignals). Before, a killed `make bench` left perseus-native and the
-emulator running, eating the CPU of every test after it. `perseus sim --serve` has its own test
+SIGINT ignored (perseus.stopsignals): make bench, make sim, the fault campaign and the simulated-clock rig.
+Before, a killed `make bench` left perseus-native and the emulator running, eating the CPU of
+every test after it. `perseus sim --serve` has its own test
 (test_workbench_live.py)."""
 import os
 import signal
@@ -48,32 +49,40 @@ def _descendants(pid):
 
 
 def _tool(name, tmp_path):
+    """The command line, and the processes it starts that must not outlive it."""
+    both = ("perseus-native", "xh430emu")
     if name == "bench":
         return [sys.executable, os.path.join(ROOT, "tools", "bench.py"), "--build", BUILD, "--only", "rate",
                 "--bauds", "57600", "--repeat", "1", "--no-fuzz", "--campaign-runs", "0",
-                "--out", str(tmp_path / "bench")]
+                "--out", str(tmp_path / "bench")], both
+    if name == "campaign":
+        return [sys.executable, os.path.join(HERE, "campaign.py"), "--runs", "3", "--seed", "1",
+                "--build", BUILD], both
+    if name == "simclock":   # its servo chain runs inside it, on the simulated clock
+        return [sys.executable, os.path.join(HERE, "simclock_rig.py"), "--baud", "57600", "--window", "5"], \
+            ("perseus-native",)
     return [sys.executable, os.path.join(ROOT, "host_tools", "sim_run.py"), "--build", BUILD,
-            "--out", str(tmp_path / "sim")]
+            "--out", str(tmp_path / "sim")], both
 
 
 @pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM", "SIGHUP"])
-@pytest.mark.parametrize("name", ["bench", "sim"])
+@pytest.mark.parametrize("name", ["bench", "sim", "campaign", "simclock"])
 def test_a_stopped_tool_leaves_no_firmware_or_emulator_running(tmp_path, name, signame):
     if not os.path.exists(os.path.join(BUILD, "perseus-native")):
         pytest.fail("%s/perseus-native is not built: run `make native`" % BUILD)
     env = dict(os.environ, PYTHONPATH=DEVPATH + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.Popen(_tool(name, tmp_path), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    cmd, started = _tool(name, tmp_path)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env=env, cwd=ROOT, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     kids = {}
     try:
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline and proc.poll() is None:
             kids = _descendants(proc.pid)
-            cmds = " ".join(kids.values())
-            if "perseus-native" in cmds and "xh430emu" in cmds:
+            if all(any(w in c for c in kids.values()) for w in started):
                 break
             time.sleep(0.2)
-        assert "perseus-native" in " ".join(kids.values()), "the tool never started the firmware: %s" % kids
+        assert all(any(w in c for c in kids.values()) for w in started), "not all of %s started: %s" % (started, kids)
         time.sleep(1.0)   # well into its run
         kids = _descendants(proc.pid)
         proc.send_signal(getattr(signal, signame))
