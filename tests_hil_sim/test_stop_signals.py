@@ -59,7 +59,7 @@ def _tool(name, tmp_path):
         return [sys.executable, os.path.join(HERE, "campaign.py"), "--runs", "3", "--seed", "1",
                 "--build", BUILD], both
     if name == "simclock":   # its servo chain runs inside it, on the simulated clock
-        return [sys.executable, os.path.join(HERE, "simclock_rig.py"), "--baud", "57600", "--window", "5"], \
+        return [sys.executable, os.path.join(HERE, "simclock_rig.py"), "--baud", "57600", "--window", "120"], \
             ("perseus-native",)
     return [sys.executable, os.path.join(ROOT, "host_tools", "sim_run.py"), "--build", BUILD,
             "--out", str(tmp_path / "sim")], both
