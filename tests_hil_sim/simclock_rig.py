@@ -15,8 +15,8 @@ simulated-clock rig"):
                  the replies and encoding the two packets (default as the Due
                  image takes it on the virtual Due at the cost model's low
                  bound, tools/virtual_due/budget.py: 39 us with Fast Sync
-                 Read, 63 us with Sync Read; the firmware's period assumes
-                 30 % more, PERSEUS_CYCLE_PRE_US / _PRE_SYNC_US)
+                 Read, 42 us with Sync Read, MEASURED_PRE_US; the firmware's
+                 period assumes 50 us, PERSEUS_CYCLE_PRE_US / _PRE_SYNC_US)
   turnaround_ns  the master's RS-485 driver enable before each transmission
                  (default 1 us)
   RDT            Return Delay Time x 2 us, as the firmware configures it (0)
@@ -24,7 +24,7 @@ simulated-clock rig"):
                  and per Fast Sync Read section (default 20 us; simtime.py)
 
     PYTHONPATH=tools .venv/bin/python tests_hil_sim/simclock_rig.py [--baud 1000000] [--read fast|sync]
-        [--window 1.0] [--cycle-us 100] [--pre-us 39|63] [--latency-us 20] [--turnaround-ns 1000]
+        [--window 1.0] [--cycle-us 100] [--pre-us 39|42] [--latency-us 20] [--turnaround-ns 1000]
 
 prints the achieved exchange rate against the bus limit.
 """
@@ -53,8 +53,10 @@ def swing(duration_ms, name="SIMRATE"):
 
 
 # The steady cycle's first start bit after the control interrupt's entry on the Due image
-# (tools/virtual_due/budget.py, low bound: 38.4 us Fast Sync Read, 62.6 us Sync Read).
-MEASURED_PRE_US = {"fast": 39, "sync": 63}
+# (tools/virtual_due/budget.py, low bound, the push / fast20 and syncread workloads: 38.8 us
+# Fast Sync Read, 41.1 us Sync Read), rounded up. Where the SAM sources are,
+# tests_hil_sim/test_virtual_due_budget.py measures them again and fails when these are stale.
+MEASURED_PRE_US = {"fast": 39, "sync": 42}
 
 
 class TriggeredSimChain(SimChain):

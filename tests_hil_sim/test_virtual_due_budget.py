@@ -33,10 +33,20 @@ def elf():
     return due_image.elf()
 
 
+STEADY_SYNC = "sync write + sync read -> sync write + sync read"
+_RUNS = {}   # (scenario, bound) -> budget.run_scenario's result: each is run once a session
+
+
+def _result(elf, tmp_path, name, bound):
+    if (name, bound) not in _RUNS:
+        r = budget.run_scenario(elf, name, bound, work=str(tmp_path))
+        assert budget.check(name, r) is None, (budget.check(name, r), r["console"][-800:])
+        _RUNS[(name, bound)] = r
+    return _RUNS[(name, bound)]
+
+
 def _run(elf, tmp_path, name, bound):
-    r = budget.run_scenario(elf, name, bound, work=str(tmp_path))
-    assert budget.check(name, r) is None, (budget.check(name, r), r["console"][-800:])
-    kinds = {k: longest for k, n, longest, at in r["kinds"]}
+    kinds = {k: longest for k, n, longest, at in _result(elf, tmp_path, name, bound)["kinds"]}
     assert STEADY_FAST in kinds or name == "syncread", sorted(kinds)   # the run's own cycles were seen
     return kinds
 
@@ -87,3 +97,18 @@ def test_a_stuffed_sync_read_reply_is_taken_in_turn(elf, tmp_path):
     steady = "sync write + sync read -> sync write + sync read"
     assert steady in kinds, sorted(kinds)
     assert max(kinds.values()) <= budget.BUDGET_CYCLES, kinds
+
+
+@pytest.mark.parametrize("read,name,kind", [("fast", "fast20", STEADY_FAST), ("sync", "syncread", STEADY_SYNC)])
+def test_the_rigs_and_the_periods_first_byte_are_the_images(elf, tmp_path, read, name, kind):
+    # The simulated-clock rig charges each cycle MEASURED_PRE_US before its first byte, and the
+    # firmware's period assumes PERSEUS_CYCLE_PRE_US / _PRE_SYNC_US: both are the image's steady
+    # cycle as the virtual Due measures it (low bound), the rig's rounded up, the period's above it.
+    import bench
+    import simclock_rig
+    first_us = _result(elf, tmp_path, name, "low")["first_bytes"][kind] / 84.0
+    rig_us = simclock_rig.MEASURED_PRE_US[read]
+    assert first_us <= rig_us < first_us + 1.5, "the rig's %d us is stale: the image takes %.1f us" % (
+        rig_us, first_us)
+    assumed = bench.config_define("PERSEUS_CYCLE_PRE_US" if read == "fast" else "PERSEUS_CYCLE_PRE_SYNC_US")
+    assert first_us < assumed, (first_us, assumed)

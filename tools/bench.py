@@ -854,6 +854,15 @@ def bench_vdue_upload(work):
                 "simulated, the bytes' own time on the line %.2f s" % (c["upload_s"], line_s), "%.3f")]
 
 
+def config_define(name):
+    """A number #defined in firmware/lib/common/perseus_config.h (the figure a row judges against)."""
+    with open(os.path.join(ROOT, "firmware", "lib", "common", "perseus_config.h")) as f:
+        m = re.search(r"^#define %s (\d+)\b" % re.escape(name), f.read(), re.M)
+    if not m:
+        raise ValueError("perseus_config.h defines no %s" % name)
+    return int(m.group(1))
+
+
 def bench_vdue_budget(work):
     """Issue 23 §3-§4 on the Due image: the control interrupt per cycle kind over every workload
     (tools/virtual_due/budget.py), high bound judged, low bound beside it; the first start bit."""
@@ -891,10 +900,11 @@ def bench_vdue_budget(work):
         rows.append(Row("Due image: control interrupt, %s" % kind, cyc, "cycles", budget.BUDGET_CYCLES, "max",
                         "virtual Due, high bound, worst in %s; low bound %d (%s); workloads: %s" % (
                             name, lo[0], lo[1], ",".join(budget.SCENARIOS)), "%d"))
-    for kind, pre in (("sync write + fast sync read -> sync write + fast sync read", "PERSEUS_CYCLE_PRE_US 50"),
-                      ("sync write + sync read -> sync write + sync read", "PERSEUS_CYCLE_PRE_SYNC_US 82")):
+    for kind, name in (("sync write + fast sync read -> sync write + fast sync read", "PERSEUS_CYCLE_PRE_US"),
+                       ("sync write + sync read -> sync write + sync read", "PERSEUS_CYCLE_PRE_SYNC_US")):
         if kind in first:
-            assumed = int(pre.split()[1])
+            assumed = config_define(name)
+            pre = "%s %d" % (name, assumed)
             rows.append(Row("Due image: first start bit after the entry, %s" % kind.split(" -> ")[1],
                             first[kind] / 84.0, "us", assumed, "max",
                             "virtual Due, low bound, steady cycle, worst over the workloads (%.1f us without the "

@@ -131,9 +131,9 @@ TEST(ChainBudget, MaxRatePeriodHoldsTheCycleAndTheReplyLatencies) {
       }
     }
   }
-  // at 1 Mbps, with the first byte as measured on the Due image (perseus_config.h): 0.886 and
-  // 0.891 of the wire-time limit (make bench's rate rows judge the 0.90 target)
-  EXPECT_EQ(651u, Chain::max_rate_hz(1000000, 0)) << "1 360 us of wire + 1 % + 82 + 1 + 80 us: 1 536 us";
+  // at 1 Mbps, with the first byte as measured on the Due image (perseus_config.h): 0.903 and
+  // 0.891 of the bus limit (make bench's rate rows judge the 0.90 target)
+  EXPECT_EQ(664u, Chain::max_rate_hz(1000000, 0)) << "1 360 us of wire + 1 % + 50 + 1 + 80 us: 1 504 us";
   EXPECT_EQ(768u, Chain::max_rate_hz(1000000, 0, true)) << "1 160 us of wire + 1 % + 50 + 1 + 80 us: 1 302 us";
   // and the 1 kHz design rate at 3 Mbps
   EXPECT_EQ(1000u, Chain::max_rate_hz(3000000, 0, true));

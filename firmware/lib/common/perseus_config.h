@@ -105,10 +105,10 @@
 // steady cycle's first start bit after the interrupt's entry, worst over its
 // workloads): 43.8 us with Fast Sync Read (the console's line full), 41.1 us
 // with Sync Read (four replies taken in turn) at the cost model's low bound,
-// 70.2 / 63.8 us at its high bound. The period assumes 50 us (the low bound
-// + 14 %: the flash accelerator keeps most fetches near the low bound) and
-// 82 us for Sync Read (above both bounds since its replies are taken in
-// turn, stuffed ones too). The rest of its CPU time
+// 70.2 / 63.8 us at its high bound. The period assumes 50 us for both (the
+// Fast Sync Read figure + 14 %: the flash accelerator keeps most fetches
+// near the low bound; Sync Read's replies, stuffed ones too, are taken in
+// turn and come in under it). The rest of its CPU time
 // (the budget of one cycle: 8 400 cycles at 84 MHz) overlaps the exchange,
 // and the period must still hold all of it. Each status packet's (and Fast
 // Sync Read section's) reply latency beyond RDT, ~20 us measured on AX-12 at
@@ -118,7 +118,7 @@
 // Measured on the simulated-clock rig (tests_hil_sim/simclock_rig.py).
 #define PERSEUS_CYCLE_CPU_US 100
 #define PERSEUS_CYCLE_PRE_US 50
-#define PERSEUS_CYCLE_PRE_SYNC_US 82
+#define PERSEUS_CYCLE_PRE_SYNC_US 50
 #define PERSEUS_SERVO_LATENCY_US 20
 #define PERSEUS_BUS_TURNAROUND_US 1
 #define PERSEUS_RATE_SLACK_PERCENT 1
