@@ -54,7 +54,7 @@ import rig
 from perseus import check as pcheck
 from perseus import trajectory as trj
 from perseus.link import Link, LinkError, auth_response
-from loop_util import fixture_torque_lines
+from loop_util import fixture_torque_lines, host_timing_end
 
 # --- facts of the configuration the rig runs (perseus_config.h defaults) -------
 GOAL_POSITION = 116
@@ -1246,8 +1246,7 @@ def run_soak(n, seed=7, binary=None, log=log_print, rss_slack_kb=64, workdir=Non
                 cause = f.get("cause", "") + f.get("reason", "")
                 # the host did not run the firmware in time (a run ends, or the
                 # torque-on job before it times out): says nothing; again
-                if ((end.startswith("run failed") and any(c in cause for c in HOST_TIMING_CAUSES)) or
-                        (end.startswith("run refused") and "torque on failed" in cause)):
+                if host_timing_end(end):
                     res.retried += 1
                     res.retry_reasons.append("run %d: %s" % (i, cause))
                     if attempt + 1 < SOAK_ATTEMPTS:

@@ -132,8 +132,22 @@ class RunResult(object):
         return [e for e in self.events if e.startswith(prefix)]
 
     def host_timing_failure(self):
-        """True when the run failed because the host ran the firmware late."""
-        return self.outcome == "failed" and any(c in self.end_fields.get("cause", "") for c in HOST_TIMING_CAUSES)
+        """True when the run failed because the host ran the firmware late: host_timing_end()."""
+        return host_timing_end(self.end)
+
+
+def host_timing_end(end):
+    """A run's end line that says the host ran the firmware or the emulator late, nothing about
+    either: the run failed for a late cycle or stale feedback, or it was refused because the
+    torque-on job before it timed out (three tries of a transaction, 8 ms of margin each, on a
+    loaded host). The campaign retries the same ends (campaign.py)."""
+    m = END_RE.match(end or "")
+    if not m:
+        return False
+    f = fields(end)
+    if m.group(1) == "failed":
+        return any(c in f.get("cause", "") for c in HOST_TIMING_CAUSES)
+    return m.group(1) == "refused" and "torque on failed" in f.get("reason", "")
 
 
 def wait_end(link, timeout):
