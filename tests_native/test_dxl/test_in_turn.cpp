@@ -182,6 +182,25 @@ TEST(ExpectedStatus, TakesItsStuffedFormUnstuffed) {
     hit[i] ^= 0x01;
     EXPECT_EQ(0u, dxl::whole_expected_stuffed(hit.data(), hit.size(), e, out)) << "bit hit at " << i;
   }
+  // FF FF FD 00 and nothing near it, its CRC made good (the header is compared whole)
+  for (size_t i = 0; i < 4; ++i) {
+    for (int d : {-1, 1}) {
+      Bytes head = stuffed;
+      head[i] = (uint8_t)(head[i] + d);
+      const uint16_t hc = ref_crc(head, head.size() - 2);
+      head[20] = (uint8_t)hc;
+      head[21] = (uint8_t)(hc >> 8);
+      EXPECT_EQ(0u, dxl::whole_expected_stuffed(head.data(), head.size(), e, out)) << "header byte " << i << " " << d;
+    }
+  }
+  // a length field longer than the stuffing its parameters can hold, the bytes there
+  Bytes longer = stuffed;
+  longer.insert(longer.end() - 2, {0x01, 0x02, 0x03, 0x04});
+  longer[5] = (uint8_t)(longer.size() - 7);
+  const uint16_t lc = ref_crc(longer, longer.size() - 2);
+  longer[longer.size() - 2] = (uint8_t)lc;
+  longer[longer.size() - 1] = (uint8_t)(lc >> 8);
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(longer.data(), longer.size(), e, out)) << "four bytes too many";
   // the stuffing byte (after FF FF FD at 9..11) replaced: bad stuffing, CRC made good
   Bytes wrong = stuffed;
   ASSERT_EQ(0xFD, wrong[12]);

@@ -296,11 +296,12 @@ size_t whole_expected_status(const uint8_t* buf, size_t n, const ExpectedStatus&
 
 size_t whole_expected_stuffed(const uint8_t* buf, size_t n, const ExpectedStatus& e, uint8_t* out) {
   const uint16_t want_len = (uint16_t)(e.head_hi >> 8);  // the length field without stuffing
-  if (e.params > MAX_REPLY_DATA || n < STATUS_OVERHEAD + 1u + e.params) return 0;
+  if (e.params > MAX_REPLY_DATA || n < 8) return 0;
   const uint16_t len = (uint16_t)(buf[5] | (buf[6] << 8));
-  // each stuffing byte follows three parameter bytes: at most (1 + params) / 3 of them
-  if (le_get_u32(buf) != 0x00FDFFFFu || buf[4] != (uint8_t)e.head_hi || buf[7] != STATUS || len <= want_len ||
-      len > want_len + (1u + e.params) / 3u)
+  // Longer than unstuffed, and whole in buf: the walk below stays inside it,
+  // and a length too long for the stuffing it can hold fails there (more
+  // bytes than 1 + params once the stuffing is dropped).
+  if (le_get_u32(buf) != 0x00FDFFFFu || buf[4] != (uint8_t)e.head_hi || buf[7] != STATUS || len <= want_len)
     return 0;
   const size_t total = 7u + len;
   if (total > n) return 0;
