@@ -167,6 +167,11 @@ TEST(ExpectedStatus, TakesItsStuffedFormUnstuffed) {
   const Bytes empty = status(3, 0, Bytes());
   EXPECT_EQ(0u, dxl::whole_expected_stuffed(empty.data(), empty.size(), none, out)) << "no parameters";
   EXPECT_EQ(0u, dxl::whole_expected_stuffed(stuffed.data(), 11, e, out)) << "less than a packet";
+  // fewer bytes than a header: nothing past them is read (the ASan build sees any such read)
+  for (size_t n = 0; n < 8; ++n) {
+    const Bytes few(stuffed.begin(), stuffed.begin() + (long)n);
+    EXPECT_EQ(0u, dxl::whole_expected_stuffed(few.empty() ? nullptr : few.data(), n, e, out)) << n << " bytes";
+  }
   for (uint8_t inst : {0x54, 0x56, 0x82}) {   // not a status packet, its CRC made good
     Bytes other = stuffed;
     other[7] = inst;
