@@ -227,6 +227,28 @@ TEST(ExpectedStatus, TakesItsStuffedFormUnstuffed) {
 // Random bodies rich in FF and FD, stuffed, sometimes hit: the stuffed form
 // is taken exactly when the decoder, fed byte by byte, finds that packet
 // stuffed and whole, with the same error byte and parameters.
+// The parameters it unstuffs fill out[0 .. 1 + params): a reply as long as a
+// reply buffer holds is taken, and an expectation beyond that is refused
+// whatever the bytes (out would overflow).
+TEST(ExpectedStatus, StuffedFormTakesNoMoreThanAReplyBufferHolds) {
+  Bytes params(dxl::MAX_REPLY_DATA, 0x11);
+  params[0] = 0xFF;   // FF FF FD at the start: stuffed once
+  params[1] = 0xFF;
+  params[2] = 0xFD;
+  const Bytes full = status(3, 0, params);
+  uint8_t out[1 + dxl::MAX_REPLY_DATA + 8];
+  dxl::ExpectedStatus e;
+  dxl::set_expected_status(&e, 3, dxl::MAX_REPLY_DATA);
+  EXPECT_EQ(full.size(), dxl::whole_expected_stuffed(full.data(), full.size(), e, out)) << "as long as a buffer holds";
+  EXPECT_EQ(params, Bytes(out + 1, out + 1 + dxl::MAX_REPLY_DATA));
+  params.push_back(0x22);
+  const Bytes longer = status(3, 0, params);
+  dxl::ExpectedStatus over = e;   // what set_expected_status() never makes: one parameter more
+  over.params = (uint16_t)(dxl::MAX_REPLY_DATA + 1);
+  over.head_hi = e.head_hi + (1u << 8);   // its length field one more too
+  EXPECT_EQ(0u, dxl::whole_expected_stuffed(longer.data(), longer.size(), over, out)) << "one more than a buffer holds";
+}
+
 TEST(ExpectedStatus, StuffedFormAgreesWithTheDecoder) {
   std::mt19937 rng(31);
   int taken = 0;
