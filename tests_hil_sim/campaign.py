@@ -54,7 +54,7 @@ import rig
 from perseus import check as pcheck
 from perseus import trajectory as trj
 from perseus.link import Link, LinkError, auth_response
-from loop_util import fixture_torque_lines, host_timing_end
+from loop_util import END_RE, HOST_TIMING_CAUSES, fields, fixture_torque_lines, host_timing_end
 
 # --- facts of the configuration the rig runs (perseus_config.h defaults) -------
 GOAL_POSITION = 116
@@ -67,9 +67,6 @@ MAX_MISSED = 3            # max_missed_replies: a 4th consecutive miss is a faul
 HOME = (2048, 2048, 2048, 1)
 HOLD_TOLERANCE = 60        # counts between the hold goal and the horn when it is written
 HOLD_GRACE_S = 0.1         # the hold's write may reach the emulator after the end event reaches us
-HOST_TIMING_CAUSES = ("control cycle too late", "stale feedback")
-END_RE = re.compile(r"^run (finished|stopped|failed|refused)\b")
-FIELD_RE = re.compile(r'(\w+)=("(?:[^"]*)"|\S+)')
 
 # Fault kinds and how often each is drawn (relative weights).
 KINDS = (
@@ -94,11 +91,6 @@ KIND_NAMES = tuple(k for k, _ in KINDS)
 MOTION_KINDS = ("clean", "drop_short", "drop_trip", "corrupt_short", "corrupt_trip", "latency_small",
                 "latency_large", "hwerror", "remove", "block", "stop")
 HW_KINDS = ("overload", "overheating", "input_voltage")
-
-
-def fields(text):
-    """key=value pairs of an event line ("quoted" values unquoted)."""
-    return {k: v[1:-1] if v.startswith('"') else v for k, v in FIELD_RE.findall(text)}
 
 
 def log_print(*a):
