@@ -138,3 +138,13 @@ def test_fuzz_sh_refuses_zero_seconds():
     p = subprocess.run(["bash", os.path.join(root, "scripts", "fuzz.sh"), "0"], capture_output=True, text=True,
                        timeout=60)
     assert p.returncode == 2 and "1 or more" in p.stderr, (p.returncode, p.stderr)
+
+
+def test_assumed_figures_are_read_whole_from_the_config_header():
+    # the first-start-bit rows judge against perseus_config.h's own numbers, by full name:
+    # a prefix of two defines (PERSEUS_CYCLE_PRE_US, _PRE_SYNC_US) names neither
+    assert bench.config_define("PERSEUS_CYCLE_PRE_US") > 0
+    assert bench.config_define("PERSEUS_MAX_WAYPOINTS") == 1024
+    for name in ("PERSEUS_CYCLE_PRE", "PERSEUS_NO_SUCH_FIGURE"):
+        with pytest.raises(ValueError, match=name):
+            bench.config_define(name)
