@@ -8,6 +8,10 @@
 
 #include <random>
 
+#include <string.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include "dxl_crc.h"
 #include "dxl_master.h"
 #include "dxl_status.h"
@@ -167,10 +171,21 @@ TEST(ExpectedStatus, TakesItsStuffedFormUnstuffed) {
   const Bytes empty = status(3, 0, Bytes());
   EXPECT_EQ(0u, dxl::whole_expected_stuffed(empty.data(), empty.size(), none, out)) << "no parameters";
   EXPECT_EQ(0u, dxl::whole_expected_stuffed(stuffed.data(), 11, e, out)) << "less than a packet";
-  // fewer bytes than a header: nothing past them is read (the ASan build sees any such read)
-  for (size_t n = 0; n < 8; ++n) {
-    const Bytes few(stuffed.begin(), stuffed.begin() + (long)n);
-    EXPECT_EQ(0u, dxl::whole_expected_stuffed(few.empty() ? nullptr : few.data(), n, e, out)) << n << " bytes";
+  // fewer bytes than a header: nothing past them is read. They end where readable
+  // memory ends (a page with no access after them), so a read past them faults in
+  // every build, not only under ASan.
+  {
+    const size_t page = (size_t)sysconf(_SC_PAGESIZE);
+    uint8_t* two = static_cast<uint8_t*>(mmap(nullptr, 2 * page, PROT_READ | PROT_WRITE,
+                                              MAP_PRIVATE | MAP_ANONYMOUS, -1, 0));
+    ASSERT_NE(MAP_FAILED, (void*)two);
+    ASSERT_EQ(0, mprotect(two + page, page, PROT_NONE));
+    for (size_t n = 0; n < 8; ++n) {
+      uint8_t* at = two + page - n;
+      memcpy(at, stuffed.data(), n);
+      EXPECT_EQ(0u, dxl::whole_expected_stuffed(at, n, e, out)) << n << " bytes";
+    }
+    munmap(two, 2 * page);
   }
   for (uint8_t inst : {0x54, 0x56, 0x82}) {   // not a status packet, its CRC made good
     Bytes other = stuffed;
